@@ -7,10 +7,14 @@ The ``restoring`` model at rest at the origin to x = 10, y = 5, z = 2 m, yaw
   interval of the Euler-angle model, IPOPT, ``expand``, straight-line state
   guess and zero thrust): the baseline;
 * this package's :class:`uv_casadi.ocp.Planner` with the same transcription
-  (one RK4 step per interval), cold, and re-solved for a new target from a
-  warm start.
+  (one RK4 step per interval), with IPOPT interpreted (the default) and with
+  FATROP on the compiled NLP (``solver="fatrop", compiled=True``), cold and
+  re-solved for a new target from a warm start.
 
-Each solve is timed as the best of a few repeats, after the first build.
+The paths are timed in interleaved rounds (the machine is shared and noisy)
+and each row is the best of its rounds; ratios are to the plain Opti solve.
+The compiled NLP is cached on disk: the first run of this script pays the
+compilation (printed), later runs only load it.
 Run: ``python benchmarks/bench_plan.py``.
 """
 
@@ -19,6 +23,8 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from collections.abc import Callable
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -28,10 +34,11 @@ from uv_casadi.ocp import Planner
 
 N, T_END = 100, 20.0
 TARGET = np.array([10.0, 5.0, 2.0, 0.0, 0.0, math.radians(45.0)])
-NEW_TARGET = np.array([11.0, 4.0, 2.5, 0.0, 0.0, math.radians(40.0)])
+NEW_TARGET = np.array([11.0, 4.0, 2.5, 0.0, 0.0, math.radians(40.0)])  # 1.5 m and 5 deg away
+NEAR_TARGET = np.array([10.2, 5.1, 2.1, 0.0, 0.0, math.radians(44.0)])  # 0.25 m and 1 deg away
 
 
-def plain_opti(model) -> tuple[ca.Opti, float]:  # type: ignore[no-untyped-def]
+def plain_opti(model: Any) -> tuple[ca.Opti, float]:
     """The reference problem written plainly with Opti; returns (opti, build seconds)."""
     t0 = time.perf_counter()
     opti = ca.Opti()
@@ -60,50 +67,82 @@ def plain_opti(model) -> tuple[ca.Opti, float]:  # type: ignore[no-untyped-def]
     return opti, time.perf_counter() - t0
 
 
-def best(fn, repeats: int) -> tuple[float, object]:  # type: ignore[no-untyped-def]
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
+def interleaved(paths: dict[str, Callable[[], tuple[int, float]]], rounds: int) -> dict:  # type: ignore[type-arg]
+    """Best time, iterations and cost of each path over ``rounds`` interleaved rounds."""
+    best: dict[str, tuple[float, int, float]] = {}
+    for _ in range(rounds):
+        for name, fn in paths.items():
+            t0 = time.perf_counter()
+            it, cost = fn()
+            sec = time.perf_counter() - t0
+            if name not in best or sec < best[name][0]:
+                best[name] = (sec, it, cost)
+    return best
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--rounds", type=int, default=5)
     args = parser.parse_args(argv)
     euler = build_model(terms="restoring", kinematics="euler")
 
     opti, build_plain = plain_opti(euler)
     first = time.perf_counter()
-    sol = opti.solve()
+    opti.solve()
     first_plain = time.perf_counter() - first
-    t_plain, sol = best(opti.solve, args.repeats)
-    cost_plain = float(sol.value(opti.f))
 
     t0 = time.perf_counter()
-    planner = Planner(euler, intervals=N, t_final=T_END, substeps=1)
-    planner.build()
-    build_ours = time.perf_counter() - t0
-    t_ours, res = best(lambda: planner.solve(TARGET), args.repeats)
-    t_new_cold, cold = best(lambda: planner.solve(NEW_TARGET), args.repeats)
-    t_new_warm, warm = best(lambda: planner.solve(NEW_TARGET, warm_start=res), args.repeats)
-    t_same_warm, same = best(lambda: planner.solve(TARGET, warm_start=res), args.repeats)
+    ipopt = Planner(euler, intervals=N, t_final=T_END, substeps=1)
+    ipopt.build()
+    build_ipopt = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    fatrop = Planner(euler, intervals=N, t_final=T_END, substeps=1, solver="fatrop", compiled=True)
+    fatrop.build()
+    build_fatrop = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    again = Planner(euler, intervals=N, t_final=T_END, substeps=1, solver="fatrop", compiled=True)
+    again.build()  # the same structure again: the library comes from the disk cache
+    load_fatrop = time.perf_counter() - t0
 
-    print(f"reference manoeuvre, {N} intervals, one RK4 step each, IPOPT")
+    ref = {"ipopt": ipopt.solve(TARGET), "fatrop": fatrop.solve(TARGET)}
+
+    def plain() -> tuple[int, float]:
+        sol = opti.solve()
+        return int(opti.stats()["iter_count"]), float(sol.value(opti.f))
+
+    def solve(planner: Planner, target: np.ndarray, warm: bool) -> Callable[[], tuple[int, float]]:
+        def run() -> tuple[int, float]:
+            res = planner.solve(target, warm_start=ref[planner.solver_name] if warm else None)
+            assert res.success, res.message
+            return res.iterations, res.cost
+
+        return run
+
+    paths = {"plain Opti (expand), IPOPT": plain}
+    for label, planner in (("IPOPT", ipopt), ("FATROP, compiled", fatrop)):
+        paths[f"uv_casadi {label}, cold"] = solve(planner, TARGET, False)
+        paths[f"uv_casadi {label}, new target, cold"] = solve(planner, NEW_TARGET, False)
+        paths[f"uv_casadi {label}, new target, warm"] = solve(planner, NEW_TARGET, True)
+        paths[f"uv_casadi {label}, near target, cold"] = solve(planner, NEAR_TARGET, False)
+        paths[f"uv_casadi {label}, near target, warm"] = solve(planner, NEAR_TARGET, True)
+    best = interleaved(paths, args.rounds)
+
+    t_plain = best["plain Opti (expand), IPOPT"][0]
+    print(f"reference manoeuvre, {N} intervals, one RK4 step each; best of {args.rounds} "
+          "interleaved rounds")  # fmt: skip
     print(f"{'path':46s} {'time (ms)':>10s} {'iter':>5s} {'cost (N^2 s)':>13s} {'vs plain':>9s}")
-    rows = [
-        ("plain Opti (expand)", t_plain, opti.stats()["iter_count"], cost_plain),
-        ("uv_casadi Planner, cold", t_ours, res.iterations, res.cost),
-        ("uv_casadi, new target, cold", t_new_cold, cold.iterations, cold.cost),
-        ("uv_casadi, new target, warm start", t_new_warm, warm.iterations, warm.cost),
-        ("uv_casadi, same target, warm start", t_same_warm, same.iterations, same.cost),
-    ]
-    for name, sec, it, cost in rows:
+    for name, (sec, it, cost) in best.items():
         print(f"{name:46s} {sec * 1e3:10.1f} {it:5d} {cost:13.4f} {t_plain / sec:8.2f}x")
+    for label in ("IPOPT", "FATROP, compiled"):
+        for which in ("new", "near"):
+            cold = best[f"uv_casadi {label}, {which} target, cold"][0]
+            warm = best[f"uv_casadi {label}, {which} target, warm"][0]
+            print(f"warm re-solve vs cold, {which} target, {label}: {cold / warm:.2f}x faster")
     print(f"first build: plain Opti {build_plain * 1e3:.0f} ms (+ first solve "
-          f"{first_plain * 1e3:.0f} ms), uv_casadi {build_ours * 1e3:.0f} ms")  # fmt: skip
+          f"{first_plain * 1e3:.0f} ms); uv_casadi IPOPT {build_ipopt * 1e3:.0f} ms; "
+          f"uv_casadi FATROP compiled {build_fatrop:.1f} s (compiling, or loading from the "
+          f"cache), the same structure again {load_fatrop:.2f} s")  # fmt: skip
+    print(f"compiled library: {fatrop.compiled_library}")
     return 0
 
 

@@ -215,10 +215,10 @@ def _build_parser() -> _Parser:
     lin.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     pl = sub.add_parser(
         "plan",
-        help="optimal thrust profile to a target pose (IPOPT)",
+        help="optimal thrust profile to a target pose (IPOPT or FATROP)",
         description="Find the thrust profile that takes the vehicle from --start to --target "
-        "(multiple shooting over RK4, IPOPT). Angles in degrees. Exit 3 when the request is "
-        "refused, infeasible or not converged (nothing is written then).",
+        "(multiple shooting over RK4, IPOPT or FATROP). Angles in degrees. Exit 3 when the "
+        "request is refused, infeasible or not converged (nothing is written then).",
     )
     pl.add_argument("--target", required=True, help="target pose x,y,z,roll,pitch,yaw (m, deg)")
     pl.add_argument(
@@ -249,6 +249,15 @@ def _build_parser() -> _Parser:
         "(repeatable)",
     )  # fmt: skip
     pl.add_argument("--end-speed-tol", type=float, default=0.0, help="end at rest within (m/s)")
+    pl.add_argument(
+        "--solver", default="ipopt",
+        help="ipopt (default, every option) or fatrop (stage-wise Riccati; fixed time, no "
+        "--rate-max)",
+    )  # fmt: skip
+    pl.add_argument(
+        "--compiled", action="store_true",
+        help="compile the NLP to C once (about 10 s of gcc) and cache it on disk",
+    )  # fmt: skip
     pl.add_argument(
         "--target-tol", help="position (m) and attitude (deg) tolerance at the target: P,A"
     )
@@ -413,6 +422,13 @@ def _cmd_plan(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise CliInputError(
             f"argument --rate-max: must be a positive number (N/s), got {args.rate_max}"
         )
+    if args.solver not in ("ipopt", "fatrop"):
+        raise CliInputError(f"argument --solver: expected ipopt or fatrop, got {args.solver!r}")
+    if args.solver == "fatrop" and (args.free_time or args.rate_max is not None):
+        raise CliInputError(
+            "argument --solver: fatrop needs fixed time and no --rate-max (they couple the "
+            "stages); use ipopt"
+        )
     _check_out_path("--out", args.out)
     _check_out_path("--plot", args.plot)
     model = _model_from_args(args)
@@ -434,6 +450,8 @@ def _cmd_plan(args: argparse.Namespace, argv: Sequence[str]) -> int:
             waypoints=fractions,
             target_tolerance=tol,
             end_speed_tolerance=args.end_speed_tol,
+            solver=args.solver,
+            compiled=args.compiled,
         )
     except InputError as exc:
         raise CliInputError(str(exc)) from None

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -28,7 +29,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .errors import InputError, UvCasadiError
+from .compiled import CompilationError, compile_nlp
+from .errors import CompilerWarning, InputError, UvCasadiError
 from .integrators import make_step
 from .kinematics import rotation_matrices
 from .linearize import euler_twin
@@ -164,8 +166,21 @@ class Planner:
         |nu| components at the end within this (m/s, rad/s); 0 is at rest.
     end_velocity : 6 floats or None
         The body velocity to end with (default at rest).
+    solver : {"ipopt", "fatrop"}
+        ``ipopt`` (default): the robust choice, for every option, and the one
+        that reports infeasibility.  ``fatrop``: FATROP, the interior-point
+        solver bundled with CasADi that factorises the KKT system stage by
+        stage (a Riccati recursion); fixed time and no ``rate_max`` only
+        (both couple the stages).
+    compiled : bool
+        Generate C for the NLP's functions and their derivatives, compile it
+        once (about 10 s of gcc) and cache the library on disk (see
+        :mod:`uv_casadi.compiled`): later planners with the same structure,
+        in any process, load it in milliseconds.  Falls back to CasADi's
+        interpreter with a :class:`~uv_casadi.errors.CompilerWarning` where no
+        compiler works.
     solver_options : dict
-        Passed to IPOPT (e.g. ``{"ipopt.max_iter": 300}``).
+        Passed to the solver (e.g. ``{"ipopt.max_iter": 300}``).
     """
 
     def __init__(
@@ -189,6 +204,8 @@ class Planner:
         target_tolerance: tuple[float, float] = (0.0, 0.0),
         end_speed_tolerance: float = 0.0,
         end_velocity: Any = None,
+        solver: str = "ipopt",
+        compiled: bool = False,
         solver_options: dict[str, Any] | None = None,
     ) -> None:
         if not isinstance(model, VehicleModel):
@@ -199,6 +216,15 @@ class Planner:
             raise InputError(f"substeps must be a positive integer, got {substeps!r}")
         if objective not in ("energy", "time"):
             raise InputError(f"objective must be 'energy' or 'time', got {objective!r}")
+        if solver not in ("ipopt", "fatrop"):
+            raise InputError(f"solver must be 'ipopt' or 'fatrop', got {solver!r}")
+        if solver == "fatrop" and (free_time or rate_max is not None):
+            raise InputError(
+                "solver: 'fatrop' needs the problem stage by stage, so fixed time and no "
+                "rate_max (a free duration and a rate bound couple the stages); use 'ipopt'"
+            )
+        if not isinstance(compiled, bool):
+            raise InputError(f"compiled must be True or False, got {compiled!r}")
         if objective == "time" and not free_time:
             raise InputError("objective: 'time' needs free_time=True")
         if free_time and objective == "energy" and not time_weight > 0:
@@ -250,7 +276,10 @@ class Planner:
         self.end_velocity = (
             np.zeros(6) if end_velocity is None else _vec("end_velocity", end_velocity, 6)
         )
+        self.solver_name = solver
+        self.compiled = compiled
         self.solver_options = dict(solver_options or {})
+        self.compiled_library: str | None = None
         self.solver: Any = None  # built on the first solve that passes the checks
 
     # -- construction -----------------------------------------------------------
@@ -267,96 +296,170 @@ class Planner:
         step = make_step(lin, "rk4")
         x = ca.SX.sym("x", n)
         u = ca.SX.sym("u", m)
-        h = ca.SX.sym("h")
-        xk = x
-        for _ in range(self.substeps):
-            xk = step(xk, u, h / self.substeps)[0]
-        interval = ca.Function("interval", [x, u, h], [xk], ["state", "thrust", "h"], ["next"])
+        # with fixed time the step length is a constant of the graph, so no
+        # derivative is taken with respect to it
+        h = ca.SX.sym("h") if self.free_time else ca.SX(self.t_final / N)
+        args, names = ([x, u, h], ["state", "thrust", "h"]) if self.free_time else (
+            [x, u], ["state", "thrust"])  # fmt: skip
+        one = ca.Function("substep", args, [step(x, u, h / self.substeps)[0]], names, ["next"])
+        if self.substeps == 1:
+            interval = ca.Function("interval", args, [one(*args)], names, ["next"])
+        elif self.compiled:
+            # the substeps are calls of one step: the generated code holds the
+            # derivatives of one step, whatever the number of sub-steps
+            margs = [ca.MX.sym("x", n), ca.MX.sym("u", m)]
+            margs += [ca.MX.sym("h")] if self.free_time else []
+            xk_m = margs[0]
+            for _ in range(self.substeps):
+                xk_m = one(xk_m, *margs[1:])
+            interval = ca.Function("interval", margs, [xk_m], names, ["next"])
+        else:
+            xk = x
+            for _ in range(self.substeps):
+                xk = one(xk, *args[1:])
+            interval = ca.Function("interval", args, [xk], names, ["next"])
+        n_instructions = one.n_instructions() * self.substeps
         self.interval = interval
 
-        X = ca.MX.sym("X", n, N + 1)
-        U = ca.MX.sym("U", m, N)
-        T = ca.MX.sym("T") if self.free_time else None
+        # decision variables stage by stage, [x0, u0, x1, u1, ..., x_N (, T)]:
+        # the order FATROP's structure detection needs (IPOPT does not mind)
+        stage = n + m
+        n_w = stage * N + n + (1 if self.free_time else 0)
+        W = ca.MX.sym("w", n_w)
+        XU = ca.reshape(W[: stage * N], stage, N)
+        X = ca.horzcat(XU[:n, :], W[stage * N : stage * N + n])
+        U = XU[n:, :]
+        T = W[n_w - 1] if self.free_time else None
         n_p = 12 + 6 + 4 * self.n_obstacles + 3 * len(self.waypoint_fractions)
         P = ca.MX.sym("P", n_p)
         start, target = P[0:12], P[12:18]
         t_total = T if T is not None else self.t_final
         hk = t_total / N
 
-        g, lbg, ubg = [], [], []
-
-        def add(expr: Any, lo: Any, hi: Any) -> None:
-            g.append(ca.vec(expr))
-            size = int(ca.vec(expr).numel())
-            lbg.append(np.broadcast_to(lo, (size,)).astype(float))
-            ubg.append(np.broadcast_to(hi, (size,)).astype(float))
-
-        add(X[:, 0] - start, 0.0, 0.0)
-        nxt = interval.map(N)(X[:, :-1], U, ca.repmat(hk, 1, N))
-        add(X[:, 1:] - nxt, 0.0, 0.0)
-        pos_tol, att_tol = self.target_tolerance
-        add(X[0:3, N] - target[0:3], -pos_tol, pos_tol)
-        add(X[3:6, N] - target[3:6], -att_tol, att_tol)
-        v_tol = self.end_speed_tolerance
-        add(X[6:12, N] - ca.DM(self.end_velocity), -v_tol, v_tol)
-        if self.rate_max is not None:
-            du = U[:, 1:] - U[:, :-1]
-            add(du - self.rate_max * ca.repmat(hk, m, N - 1), -ca.inf, 0.0)
-            add(du + self.rate_max * ca.repmat(hk, m, N - 1), 0.0, ca.inf)
+        # constraints in stage order, [gap_0, stage-0 constraints, gap_1, ..., stage N],
+        # as FATROP needs; rows repeated at every stage are stacked as matrices
+        # (one column per stage) so the graph, and its generated code, stay small
+        per_stage = [X[:, :-1], U] + ([ca.repmat(hk, 1, N)] if self.free_time else [])
+        rows: list[tuple[Any, Any, Any]] = [(X[:, 1:] - interval.map(N)(*per_stage), 0.0, 0.0)]
+        extras: dict[int, list[tuple[Any, Any, Any]]] = {0: [(X[:, 0] - start, 0.0, 0.0)], N: []}
         off = 18
         hull = self.lin.params.hull_radius + self.clearance
         for _ in range(self.n_obstacles):
             centre, radius = P[off : off + 3], P[off + 3]
-            d2 = ca.sum1((X[0:3, :] - ca.repmat(centre, 1, N + 1)) ** 2)
-            add(d2 - (radius + hull) ** 2, 0.0, ca.inf)
+            d2 = ca.sum1((X[0:3, :] - ca.repmat(centre, 1, N + 1)) ** 2) - (radius + hull) ** 2
+            rows.append((d2[:, :N], 0.0, ca.inf))
+            extras[N].append((d2[:, N], 0.0, ca.inf))
             off += 4
         for frac in self.waypoint_fractions:
             k = round(frac * N)
-            add(X[0:3, k] - P[off : off + 3], 0.0, 0.0)
+            extras.setdefault(k, []).append((X[0:3, k] - P[off : off + 3], 0.0, 0.0))
             off += 3
+        pos_tol, att_tol = self.target_tolerance
+        v_tol = self.end_speed_tolerance
+        extras[N] += [
+            (X[0:3, N] - target[0:3], -pos_tol, pos_tol),
+            (X[3:6, N] - target[3:6], -att_tol, att_tol),
+            (X[6:12, N] - ca.DM(self.end_velocity), -v_tol, v_tol),
+        ]
+        tail: list[tuple[Any, Any, Any]] = []
+        if self.rate_max is not None:  # couples neighbouring stages: IPOPT only
+            du = U[:, 1:] - U[:, :-1]
+            tail.append((du - self.rate_max * ca.repmat(hk, m, N - 1), -ca.inf, 0.0))
+            tail.append((du + self.rate_max * ca.repmat(hk, m, N - 1), 0.0, ca.inf))
+
+        stacked = ca.vertcat(*(r[0] for r in rows))
+        lo_col = np.concatenate([np.broadcast_to(r[1], (r[0].size1(),)) for r in rows])
+        hi_col = np.concatenate([np.broadcast_to(r[2], (r[0].size1(),)) for r in rows])
+        parts: list[tuple[Any, Any, Any]] = []
+        first = 0
+        ends = sorted(j for j in extras if j < N)
+        ends += [] if ends[-1] == N - 1 else [N - 1]
+        for k in ends:  # the rows of stages first..k, then the extra constraints of stage k
+            n_k = k + 1 - first
+            parts.append((stacked[:, first : k + 1], np.tile(lo_col, n_k), np.tile(hi_col, n_k)))
+            parts += extras.get(k, [])
+            first = k + 1
+        parts += extras[N] + tail
+
+        g, lbg, ubg = [], [], []
+        for expr, lo, hi in parts:
+            size = int(expr.numel())
+            g.append(ca.vec(expr))
+            lbg.append(np.broadcast_to(lo, (size,)).astype(float))
+            ubg.append(np.broadcast_to(hi, (size,)).astype(float))
 
         energy = ca.sumsqr(U) * hk
         if self.objective == "time":
             cost = T
         else:
             cost = energy + (self.time_weight * T if T is not None else 0)
-        w = [ca.vec(X), ca.vec(U)] + ([T] if T is not None else [])
-        nlp = {"x": ca.vertcat(*w), "f": cost, "g": ca.vertcat(*g), "p": P}
-        opts: dict[str, Any] = {
-            # one SX graph evaluates about twice as fast as MX for a small NLP, but
-            # expanding a large one (many steps of the full model) takes minutes
-            "expand": interval.n_instructions() * N * self.substeps < EXPAND_LIMIT,
-            "ipopt.print_level": 0,
-            "ipopt.sb": "yes",
-            "print_time": False,
-            "ipopt.max_iter": 1000,
-            "ipopt.tol": 1e-8,
-        }
-        opts.update(self.solver_options)
-        self.solver = ca.nlpsol("planner", "ipopt", nlp, opts)
-        self._nlp, self._opts = nlp, opts
-        self._warm_solver: Any = None
+        nlp = {"x": W, "f": cost, "g": ca.vertcat(*g), "p": P}
         self._lbg = np.concatenate(lbg)
         self._ubg = np.concatenate(ubg)
-        self._g_fn = ca.Function("constraints", [nlp["x"], P], [nlp["g"]])
-        self._energy_fn = ca.Function("energy", [nlp["x"], P], [energy])
-        self.n_w = int(nlp["x"].numel())
+        opts: dict[str, Any] = {"print_time": False}
+        if self.solver_name == "ipopt":
+            opts.update({
+                "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 1000,
+                "ipopt.tol": 1e-8,
+            })  # fmt: skip
+        else:
+            opts.update({
+                "structure_detection": "auto", "equality": (self._lbg == self._ubg).tolist(),
+                "fatrop.print_level": 0, "fatrop.max_iter": 1000,
+            })  # fmt: skip
+        opts.update(self.solver_options)
+        # one SX graph evaluates about twice as fast as MX for a small NLP, but
+        # expanding a large one (many steps of the full model) takes minutes
+        expand = n_instructions * N < EXPAND_LIMIT
+        self.solver = None
+        if self.compiled:
+            try:
+                mx_solver = ca.nlpsol("planner", self.solver_name, nlp, {**opts, "expand": False})
+                library = compile_nlp(mx_solver)
+                self.solver = ca.nlpsol("planner", self.solver_name, str(library), opts)
+                self.compiled_library = str(library)
+            except CompilationError as exc:
+                warnings.warn(
+                    f"compiled: {exc}; solving with CasADi's interpreter instead",
+                    CompilerWarning,
+                    stacklevel=3,
+                )
+        if self.solver is None:
+            opts["expand"] = expand
+            self.solver = ca.nlpsol("planner", self.solver_name, nlp, opts)
+        self._nlp, self._opts = nlp, opts
+        self._warm_solver: Any = None
+        self._g_fn = ca.Function("constraints", [W, P], [nlp["g"]])
+        self._energy_fn = ca.Function("energy", [W, P], [energy])
+        self.n_w = n_w
         self.n_p = n_p
         # variable bounds
-        lbx = np.full((n, N + 1), -np.inf)
-        ubx = np.full((n, N + 1), np.inf)
-        lbx[4, :], ubx[4, :] = -PITCH_LIMIT, PITCH_LIMIT
+        lbx = np.full((N + 1, n), -np.inf)
+        ubx = np.full((N + 1, n), np.inf)
+        lbx[:, 4], ubx[:, 4] = -PITCH_LIMIT, PITCH_LIMIT
         if self.depth_window is not None:
-            lbx[2, :], ubx[2, :] = self.depth_window
-        lbu = np.tile(self.f_min[:, None], (1, N))
-        ubu = np.tile(self.f_max[:, None], (1, N))
-        parts_lo = [lbx.ravel(order="F"), lbu.ravel(order="F")]
-        parts_hi = [ubx.ravel(order="F"), ubu.ravel(order="F")]
+            lbx[:, 2], ubx[:, 2] = self.depth_window
+        lbu = np.tile(self.f_min, (N, 1))
+        ubu = np.tile(self.f_max, (N, 1))
+        t_bounds = self.t_bounds if self.free_time else (self.t_final, self.t_final)
+        self._lbx = self._pack(lbx, lbu, t_bounds[0])
+        self._ubx = self._pack(ubx, ubu, t_bounds[1])
+
+    def _pack(self, X: np.ndarray, U: np.ndarray, T: float) -> np.ndarray:
+        """Decision vector [x0, u0, ..., x_N (, T)] from X (N+1, 12) and U (N, m)."""
+        N = self.intervals
+        parts = [np.hstack([X[:N], U]).ravel(), X[N]]
         if self.free_time:
-            parts_lo.append(np.array([self.t_bounds[0]]))
-            parts_hi.append(np.array([self.t_bounds[1]]))
-        self._lbx = np.concatenate(parts_lo)
-        self._ubx = np.concatenate(parts_hi)
+            parts.append(np.array([T]))
+        return np.concatenate(parts)
+
+    def _unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """States X (N+1, 12), thrusts U (N, m) and duration T of a decision vector."""
+        N, n, m = self.intervals, 12, self.lin.n_thrusters
+        XU = w[: (n + m) * N].reshape(N, n + m)
+        X = np.vstack([XU[:, :n], w[(n + m) * N : (n + m) * N + n]])
+        T = float(w[-1]) if self.free_time else self.t_final
+        return X, XU[:, n:].copy(), T
 
     # -- checks -----------------------------------------------------------------
     def check(
@@ -505,10 +608,7 @@ class Planner:
         f_guess = np.clip(0.0, self.f_min + 0.05 * (self.f_max - self.f_min),
                           self.f_max - 0.05 * (self.f_max - self.f_min))  # fmt: skip
         f_guess = np.where((self.f_min < 0) & (self.f_max > 0), 0.0, f_guess)
-        parts = [x.ravel(order="F"), np.tile(f_guess, N)]
-        if self.free_time:
-            parts.append(np.array([T]))
-        return np.concatenate(parts)
+        return self._pack(x.T, np.tile(f_guess, (N, 1)), T)
 
     def _detour(self, pos: np.ndarray, d: np.ndarray, obstacles: np.ndarray | None) -> np.ndarray:
         """Push guessed points out of the obstacles, sideways to the straight line."""
@@ -610,7 +710,15 @@ class Planner:
         sol = solver(**args)
         elapsed = time.perf_counter() - t0
         stats = solver.stats()
-        status = str(stats.get("return_status", "unknown"))
+        if self.solver_name == "ipopt":
+            status = str(stats.get("return_status", "unknown"))
+        elif stats.get("success"):
+            status = "Solve_Succeeded"
+        else:
+            status = (
+                f"fatrop return status {stats.get('return_status')} "
+                f"({stats.get('unified_return_status', 'unknown')})"
+            )
         w = np.asarray(sol["x"]).ravel()
         g = np.asarray(self._g_fn(w, params)).ravel()
         viol = float(
@@ -623,10 +731,8 @@ class Planner:
         )
         converged = status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
         success = bool(converged and viol < 1e-6)
-        N, n, m = self.intervals, 12, self.lin.n_thrusters
-        X = w[: n * (N + 1)].reshape((N + 1, n))
-        U = w[n * (N + 1) : n * (N + 1) + m * N].reshape((N, m))
-        T = float(w[-1]) if self.free_time else self.t_final
+        N = self.intervals
+        X, U, T = self._unpack(w)
         t = np.linspace(0.0, T, N + 1)
         thrust = np.vstack([U, U[-1:]])
         if success:
@@ -669,31 +775,41 @@ class Planner:
 
     def _shifted(self, previous: PlanResult, start: np.ndarray, target: np.ndarray) -> np.ndarray:
         """The previous solution, its states moved smoothly to the new start and target."""
-        w = previous._warm["x"].copy()
-        N, n = self.intervals, 12
-        X = w[: n * (N + 1)].reshape((N + 1, n))
+        X, U, T = self._unpack(previous._warm["x"])
+        N = self.intervals
         old_start, old_target = X[0].copy(), previous._warm["target"]
         s = np.linspace(0.0, 1.0, N + 1)[:, None]
         blend = 3 * s**2 - 2 * s**3
         X[:, :6] += (1 - blend) * (start[:6] - old_start[:6]) + blend * (target - old_target)
         X[:, 6:] += (1 - blend) * (start[6:] - old_start[6:])
-        w[: n * (N + 1)] = X.ravel()
-        return w
+        return self._pack(X, U, T)
 
     def _warm(self) -> Any:
-        """The same NLP with IPOPT's warm-start options (built once, on first use)."""
+        """The same NLP with the solver's warm-start options (built once, on first use).
+
+        IPOPT restarts from the previous primal and dual point with a small
+        barrier parameter; FATROP (no dual warm start) from the previous
+        primal point with a small barrier parameter and bound push.
+        """
         if self._warm_solver is None:
             opts = dict(self._opts)
-            opts.update({
-                "ipopt.warm_start_init_point": "yes",
-                "ipopt.warm_start_bound_push": 1e-9,
-                "ipopt.warm_start_bound_frac": 1e-9,
-                "ipopt.warm_start_slack_bound_frac": 1e-9,
-                "ipopt.warm_start_slack_bound_push": 1e-9,
-                "ipopt.warm_start_mult_bound_push": 1e-9,
-                "ipopt.mu_init": 1e-5,
-            })  # fmt: skip
-            self._warm_solver = ca.nlpsol("planner_warm", "ipopt", self._nlp, opts)
+            if self.solver_name == "ipopt":
+                opts.update({
+                    "ipopt.warm_start_init_point": "yes",
+                    "ipopt.warm_start_bound_push": 1e-9,
+                    "ipopt.warm_start_bound_frac": 1e-9,
+                    "ipopt.warm_start_slack_bound_frac": 1e-9,
+                    "ipopt.warm_start_slack_bound_push": 1e-9,
+                    "ipopt.warm_start_mult_bound_push": 1e-9,
+                    "ipopt.mu_init": 1e-5,
+                })  # fmt: skip
+            else:
+                opts.update({"fatrop.mu_init": 1e-3, "fatrop.bound_push": 1e-6})
+            opts.update(self.solver_options)
+            source: Any = self.compiled_library or self._nlp
+            if self.compiled_library:
+                opts.pop("expand", None)
+            self._warm_solver = ca.nlpsol("planner_warm", self.solver_name, source, opts)
         return self._warm_solver
 
     def resimulation_error(self, result: PlanResult, factor: int = 10) -> tuple[float, float]:
@@ -733,7 +849,8 @@ class Planner:
             "waypoints": list(self.waypoint_fractions),
             "target_tolerance": list(self.target_tolerance),
             "end_speed_tolerance": self.end_speed_tolerance,
-            "solver": "ipopt",
+            "solver": self.solver_name,
+            "compiled": self.compiled,
             "solver_options": self.solver_options,
         }
 

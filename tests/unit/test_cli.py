@@ -279,6 +279,18 @@ def test_plan_writes_a_csv_that_re_simulates(
     assert abs(np.degrees(end["psi"]) + 30) < 0.5
 
 
+def test_plan_with_fatrop_gives_the_ipopt_plan(capsys: pytest.CaptureFixture[str]) -> None:
+    base = ["plan", "--target", "6,-3,1,0,0,-30", "--intervals", "40", "--substeps", "2",
+            "--json"]  # fmt: skip
+    code, out, err = run(capsys, *base)
+    assert code == 0, err
+    code, out_f, err = run(capsys, *base, "--solver", "fatrop")
+    assert code == 0, err
+    by_ipopt, by_fatrop = json.loads(out), json.loads(out_f)
+    assert by_fatrop["solver_status"] == "Solve_Succeeded"
+    assert by_fatrop["cost"] == pytest.approx(by_ipopt["cost"], rel=1e-6)
+
+
 @pytest.mark.parametrize(
     ("argv", "code", "says"),
     [
@@ -301,6 +313,11 @@ def test_plan_writes_a_csv_that_re_simulates(
         (["plan", "--target", "5,0,0,0,0,0", "--rate-max", "0"], 2, "--rate-max"),
         (["plan", "--target", "5,0,0,0,0,0", "--end-speed-tol", "-1"], 2, "--end-speed-tol"),
         (["plan", "--target", "5,0,0,0,0,0", "--current", "0.1,0,0"], 2, "--current"),
+        (["plan", "--target", "5,0,0,0,0,0", "--solver", "snopt"], 2, "--solver"),
+        (["plan", "--target", "5,0,0,0,0,0", "--solver", "fatrop", "--free-time"], 2,
+         "--solver"),
+        (["plan", "--target", "5,0,0,0,0,0", "--solver", "fatrop", "--rate-max", "5"], 2,
+         "--solver"),
         (["linearize", "--speed", "-1"], 2, "--speed"),
         (["linearize", "--model", "sporty"], 2, "--model"),
         (["linearize", "--model", "restoring", "--params", "/nonexistent.toml"], 2, "--params"),

@@ -203,3 +203,92 @@ def test_bad_arguments(presets) -> None:  # type: ignore[no-untyped-def]
         Planner(model, intervals=10, obstacles=1).solve([1, 0, 0, 0, 0, 0])
     with pytest.raises(InputError, match="thrust_min"):
         plan(model, [1, 0, 0, 0, 0, 0], thrust_min="low")
+
+
+def test_fatrop_and_ipopt_find_the_same_reference_plan() -> None:
+    """Two solvers, one NLP (stage-wise ordered): the same optimum, state by state."""
+    model = build_model(terms="restoring")
+    target = [10, 5, 2, 0, 0, D(45)]
+    by_ipopt = Planner(model, intervals=100, t_final=20.0, substeps=1).solve(target)
+    by_fatrop = Planner(model, intervals=100, t_final=20.0, substeps=1, solver="fatrop").solve(
+        target
+    )
+    assert by_ipopt.success and by_fatrop.success and by_fatrop.status == "Solve_Succeeded"
+    assert by_fatrop.cost == pytest.approx(258.94, abs=0.01)
+    assert by_fatrop.cost == pytest.approx(by_ipopt.cost, rel=1e-7)
+    assert np.allclose(by_fatrop.trajectory.state, by_ipopt.trajectory.state, atol=1e-5)
+    assert np.allclose(by_fatrop.trajectory.thrust, by_ipopt.trajectory.thrust, atol=1e-4)
+
+
+def test_fatrop_handles_waypoints_obstacles_and_warm_starts(presets) -> None:  # type: ignore[no-untyped-def]
+    """Constraints of single stages (a waypoint, an obstacle at every stage) keep FATROP's
+    stage structure; its plan meets them and agrees with IPOPT's."""
+    opts = dict(intervals=40, t_final=20.0, substeps=2, obstacles=1, waypoints=[0.5],
+                target_tolerance=(0.0, 0.0))  # fmt: skip
+    obstacle, waypoint = [[4.0, 1.0, 0.0, 1.0]], [[4.0, -1.5, 0.5]]
+    target = [8, 0, 0, 0, 0, 0]
+    results = {}
+    for solver in ("ipopt", "fatrop"):
+        planner = Planner(presets["restoring"], solver=solver, **opts)  # type: ignore[arg-type]
+        results[solver] = planner.solve(target, obstacles=obstacle, waypoints=waypoint)
+        assert results[solver].success, results[solver].message
+    res = results["fatrop"]
+    pos = res.trajectory.state[:, :3]
+    assert np.allclose(pos[20], waypoint[0], atol=1e-6)
+    hull = presets["restoring"].params.hull_radius + 0.2
+    assert np.min(np.linalg.norm(pos - obstacle[0][:3], axis=1)) >= 1.0 + hull - 1e-6
+    assert res.cost == pytest.approx(results["ipopt"].cost, rel=1e-6)
+    warm = planner.solve([8.5, 0.2, 0, 0, 0, 0], obstacles=obstacle, waypoints=waypoint,
+                         warm_start=res)  # fmt: skip
+    assert warm.success
+
+
+def test_fatrop_refuses_what_couples_the_stages(presets) -> None:  # type: ignore[no-untyped-def]
+    model = presets["ideal"]
+    with pytest.raises(InputError, match=r"fatrop.*fixed time and no rate_max"):
+        Planner(model, solver="fatrop", free_time=True, objective="time")
+    with pytest.raises(InputError, match=r"fatrop.*fixed time and no rate_max"):
+        Planner(model, solver="fatrop", rate_max=5.0)
+    with pytest.raises(InputError, match="solver must be 'ipopt' or 'fatrop', got 'snopt'"):
+        Planner(model, solver="snopt")
+    with pytest.raises(InputError, match="compiled must be True or False"):
+        Planner(model, compiled="yes")  # type: ignore[arg-type]
+
+
+def test_compiled_nlp_is_cached_on_disk_and_agrees(
+    presets, tmp_path: object, monkeypatch: pytest.MonkeyPatch
+) -> None:  # type: ignore[no-untyped-def]
+    """The one test that compiles an NLP (the ideal model: a few seconds of gcc).  The
+    compiled functions give the interpreted plan; a second planner of the same structure
+    loads the library from the cache with no compiler at all."""
+    monkeypatch.setenv("UV_CASADI_CACHE_DIR", str(tmp_path))
+    model = presets["ideal"]
+    target = [6, 3, 1, 0, 0, D(30)]
+    opts = dict(intervals=30, t_final=15.0, substeps=2, solver="fatrop")
+    interpreted = Planner(model, **opts).solve(target)  # type: ignore[arg-type]
+    first = Planner(model, compiled=True, **opts)  # type: ignore[arg-type]
+    compiled = first.solve(target)
+    assert first.compiled_library is not None
+    assert compiled.success and interpreted.success
+    assert compiled.cost == pytest.approx(interpreted.cost, rel=1e-9)
+    assert np.allclose(compiled.trajectory.state, interpreted.trajectory.state, atol=1e-8)
+    monkeypatch.setenv("CC", "/nonexistent/cc")  # any compilation would now fail
+    second = Planner(model, compiled=True, **opts)  # type: ignore[arg-type]
+    again = second.solve(target)
+    assert second.compiled_library == first.compiled_library
+    assert again.cost == pytest.approx(compiled.cost, rel=1e-12)
+    warm = second.solve([6.5, 3, 1, 0, 0, D(30)], warm_start=again)
+    assert warm.success
+
+
+def test_compiled_without_a_compiler_warns_and_solves(
+    presets, tmp_path: object, monkeypatch: pytest.MonkeyPatch
+) -> None:  # type: ignore[no-untyped-def]
+    from uv_casadi import CompilerWarning
+
+    monkeypatch.setenv("UV_CASADI_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", "/nonexistent/cc")
+    planner = Planner(presets["ideal"], intervals=20, t_final=15.0, substeps=1, compiled=True)
+    with pytest.warns(CompilerWarning, match=r"compiled:.*interpreter"):
+        result = planner.solve([4, 0, 0, 0, 0, 0])
+    assert result.success and planner.compiled_library is None
