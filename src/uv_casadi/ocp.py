@@ -741,7 +741,7 @@ class Planner:
             message = (
                 "infeasible: IPOPT found no thrust profile within the bounds that reaches the "
                 "target in the time allowed (too far or too fast for the thrust, or blocked)"
-            )
+            ) + self._one_way_reason()
         else:
             message = f"not converged: IPOPT status {status}, constraint violation {viol:.2e}"
         traj = Trajectory(
@@ -772,6 +772,28 @@ class Planner:
                 "target": tgt,
             },
         )
+
+    def _one_way_reason(self) -> str:
+        """Why one-way thrust makes a manoeuvre hard, with this vehicle's numbers ('' if not)."""
+        if np.any(self.f_min < 0):
+            return ""
+        p = self.lin.params
+        text = (
+            "; with one-way thrust every moment to pitch or turn comes with forward thrust, "
+            "and nothing but drag slows the vehicle down"
+        )
+        if "damping" in self.lin.terms and p.cd_axial > 0:
+            inertia = self.lin.mass_matrix[0, 0]
+            drag = 0.5 * p.rho * p.cd_axial * math.pi * p.hull_radius**2  # N per (m/s)^2
+            v_end = self.end_speed_tolerance + abs(float(self.end_velocity[0]))
+            if 0 < v_end < 1:
+                coast = inertia / drag * math.log(1.0 / v_end)
+                text += (
+                    f" (coasting from 1 m/s down to {v_end:g} m/s takes {coast:.1f} m), so "
+                    "a depth or heading change close ahead, or a turn on the spot, may be "
+                    "out of reach"
+                )
+        return text + ": allow reverse thrust, more room or time, or a larger end-speed tolerance"
 
     def _shifted(self, previous: PlanResult, start: np.ndarray, target: np.ndarray) -> np.ndarray:
         """The previous solution, its states moved smoothly to the new start and target."""

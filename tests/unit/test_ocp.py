@@ -102,6 +102,41 @@ def test_suite_of_targets_all_converge_with_reversible_thrust(presets, preset: s
     assert failures == []
 
 
+ONE_WAY_AHEAD = [
+    (8, 0, 0, 0, 0, 0), (15, 3, 0, 0, 0, D(20)), (20, 0, 2, 0, 0, 0), (20, -4, -1, 0, 0, D(-20)),
+]  # fmt: skip
+ONE_WAY_OTHERS = [
+    (-8, 0, 0, 0, 0, 0), (0, 8, 0, 0, 0, 0), (6, 6, 0, 0, 0, D(45)), (8, 0, 2, 0, 0, 0),
+    (0, 0, 0, 0, 0, D(180)),
+]  # fmt: skip
+
+
+def test_one_way_thrust_on_the_full_model(presets) -> None:  # type: ignore[no-untyped-def]
+    """0..40 N: only drag slows the vehicle, so the end speed has a tolerance and the horizon
+    is long.  Targets ahead (with room to coast) succeed; behind, to the side, a depth change
+    close ahead, a heading reversal on the spot either succeed or are reported infeasible
+    with the one-way reason (a local verdict: IPOPT's restoration phase)."""
+    planner = Planner(presets["full"], intervals=30, t_final=60.0, substeps=2, thrust_min=0.0,
+                      thrust_max=40.0, end_speed_tolerance=0.25,
+                      target_tolerance=(0.05, D(2)))  # fmt: skip
+    outcomes = []
+    for target in ONE_WAY_AHEAD + ONE_WAY_OTHERS:
+        result = planner.solve(target)
+        outcomes.append((target, result.status))
+        if result.success:
+            end = result.trajectory.state[-1]
+            assert np.min(result.trajectory.thrust) >= -1e-8
+            assert np.max(np.abs(end[6:])) <= 0.25 + 1e-6
+            assert np.linalg.norm(end[:3] - np.array(target[:3])) <= 0.05 * np.sqrt(3) + 1e-6
+        else:
+            assert target in ONE_WAY_OTHERS, f"a target ahead failed: {target}: {result.message}"
+            assert result.status == "Infeasible_Problem_Detected", result.message
+            assert "one-way thrust" in result.message and "nothing but drag" in result.message
+            assert "coasting from 1 m/s down to 0.25 m/s takes 8.5 m" in result.message
+    succeeded = [t for t, status in outcomes if status == "Solve_Succeeded"]
+    assert len(succeeded) >= len(ONE_WAY_AHEAD) + 2
+
+
 def test_constraints_hold_on_the_grid_and_between(presets) -> None:  # type: ignore[no-untyped-def]
     model = presets["restoring"]
     obstacle = np.array([5.0, 0.3, 0.2, 1.0])
