@@ -2,11 +2,18 @@
 
 Direct multiple shooting over the model's RK4 step (``substeps`` RK4 steps
 per interval, thrust piecewise constant on the intervals), solved with
-IPOPT.  The problem is built once per structure (number of intervals,
-obstacles, waypoints, objective, free or fixed time) as a CasADi ``nlpsol``
-with the start, target, obstacle centres and waypoints as parameters, so a
-:class:`Planner` re-solves for new data without a rebuild and can
-warm-start from a previous plan.
+IPOPT (default) or FATROP.  The problem is built once per structure (number
+of intervals, obstacles, waypoints, objective, free or fixed time) as a
+CasADi ``nlpsol`` with the start, target, obstacle centres and waypoints as
+parameters, so a :class:`Planner` re-solves for new data without a rebuild
+and can warm-start from a previous plan.
+
+The decision vector is laid out stage by stage, ``[x0, u0, x1, u1, ...,
+xN]`` (then T with free time), and each stage's constraints follow its
+shooting gap ``x_{k+1} - F(x_k, u_k)``: the layout FATROP's structure
+detection needs.  With ``compiled=True`` the NLP's functions and
+derivatives are generated as C and compiled once, cached on disk
+(:func:`uv_casadi.compiled.compile_nlp`).
 
 The planner works in the 12-state Euler form of the model (its Euler twin,
 as :func:`uv_casadi.linearize.linearize`), with |theta| kept below 85 deg,
