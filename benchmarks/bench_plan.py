@@ -13,8 +13,9 @@ The ``restoring`` model at rest at the origin to x = 10, y = 5, z = 2 m, yaw
 
 The paths are timed in interleaved rounds (the machine is shared and noisy)
 and each row is the best of its rounds; ratios are to the plain Opti solve.
-The compiled NLP is cached on disk: the first run of this script pays the
-compilation (printed), later runs only load it.
+The compiled NLP is built into an empty, temporary cache, so the run shows
+what the first use ever pays (the compilation) and what later uses pay (a
+cache hit).
 Run: ``python benchmarks/bench_plan.py``.
 """
 
@@ -22,6 +23,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import shutil
+import tempfile
 import time
 from collections.abc import Callable
 from typing import Any
@@ -95,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     ipopt = Planner(euler, intervals=N, t_final=T_END, substeps=1)
     ipopt.build()
     build_ipopt = time.perf_counter() - t0
+    empty_cache = tempfile.mkdtemp(prefix="uv_casadi_bench_cache_")
+    os.environ["UV_CASADI_CACHE_DIR"] = empty_cache  # the first use ever: it compiles
     t0 = time.perf_counter()
     fatrop = Planner(euler, intervals=N, t_final=T_END, substeps=1, solver="fatrop", compiled=True)
     fatrop.build()
@@ -103,6 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     again = Planner(euler, intervals=N, t_final=T_END, substeps=1, solver="fatrop", compiled=True)
     again.build()  # the same structure again: the library comes from the disk cache
     load_fatrop = time.perf_counter() - t0
+    assert again.compiled_library == fatrop.compiled_library
 
     ref = {"ipopt": ipopt.solve(TARGET), "fatrop": fatrop.solve(TARGET)}
 
@@ -140,9 +147,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"warm re-solve vs cold, {which} target, {label}: {cold / warm:.2f}x faster")
     print(f"first build: plain Opti {build_plain * 1e3:.0f} ms (+ first solve "
           f"{first_plain * 1e3:.0f} ms); uv_casadi IPOPT {build_ipopt * 1e3:.0f} ms; "
-          f"uv_casadi FATROP compiled {build_fatrop:.1f} s (compiling, or loading from the "
-          f"cache), the same structure again {load_fatrop:.2f} s")  # fmt: skip
-    print(f"compiled library: {fatrop.compiled_library}")
+          f"uv_casadi FATROP compiled {build_fatrop:.1f} s into an empty cache, the same "
+          f"structure again (cache hit) {load_fatrop * 1e3:.0f} ms")  # fmt: skip
+    shutil.rmtree(empty_cache, ignore_errors=True)
     return 0
 
 

@@ -31,7 +31,9 @@ import os
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -204,21 +206,33 @@ def compile_rollout(step: ca.Function, to_euler: ca.Function) -> CompiledRollout
     return CompiledRollout(library, step.size1_in(0), step.size1_in(1))
 
 
-def build_library(source: str, stem: str, cflags: tuple[str, ...]) -> Path:
+def build_library(
+    source: str | Callable[[], str],
+    stem: str,
+    cflags: tuple[str, ...],
+    fingerprint: str | None = None,
+) -> Path:
     """Compile C ``source`` into a shared library, or fetch it from the disk cache.
 
-    The key is the SHA-256 of the source, the flags and the CasADi version,
-    so a library built by any compiler serves, and a machine with a warm
-    cache needs no compiler at all.  The library is moved into the cache
-    whole (another process may be building the same one).
+    The key is the SHA-256 of the source (or of ``fingerprint``, when the
+    caller has a cheaper exact description of what the source is made
+    from; ``source`` may then be a callable, only called on a miss), the
+    flags and the CasADi version, so a library built by any compiler serves,
+    and a machine with a warm cache needs no compiler at all.  The library
+    is moved into the cache whole (another process may be building the same
+    one).
 
     Raises
     ------
     CompilationError
         When no compiler works.
     """
+    if fingerprint is None:
+        if callable(source):
+            source = source()
+        fingerprint = source
     key = hashlib.sha256(
-        "\0".join([source, *cflags, ca.CasadiMeta.version()]).encode()
+        "\0".join([fingerprint, *cflags, ca.CasadiMeta.version()]).encode()
     ).hexdigest()[:24]
     folder = cache_dir()
     try:
@@ -230,9 +244,10 @@ def build_library(source: str, stem: str, cflags: tuple[str, ...]) -> Path:
     if library.exists():
         return library
     cc = _compiler()
+    text = source() if callable(source) else source
     with tempfile.TemporaryDirectory(prefix="uv_casadi_build_") as tmp:
         src = Path(tmp) / f"{stem}_{key}.c"
-        src.write_text(source)
+        src.write_text(text)
         out = Path(tmp) / "lib.so"
         try:
             proc = subprocess.run(
@@ -262,16 +277,37 @@ def nlp_source(solver: ca.Function) -> str:
     return str(gen.dump())
 
 
-def compile_nlp(solver: ca.Function) -> Path:
-    """Compile (or fetch from the cache) the problem functions of an ``nlpsol``.
+def compile_nlp(nlp: dict[str, Any], plugin: str, options: dict[str, Any]) -> Path:
+    """Compile (or fetch from the cache) the problem functions of an NLP.
 
     Load the result with ``casadi.nlpsol(name, plugin, str(path), options)``.
-    Build the solver without ``expand``: the generated code then calls one
-    function per shooting interval in a loop and stays compact.
+    The code is generated from the unexpanded graph: it calls one function
+    per shooting interval in a loop and stays compact.  The cache key is
+    the serialised NLP graph, the plugin and the options that are not the
+    solver's own (those do not change the generated code), so a cache hit
+    costs neither code generation nor a compiler.
+
+    Parameters
+    ----------
+    nlp : dict
+        ``{"x", "f", "g", "p"}`` as CasADi MX expressions.
+    plugin : str
+        ``"ipopt"`` or ``"fatrop"``: each asks for its own derivative functions.
+    options : dict
+        The ``nlpsol`` options (``expand`` is ignored).
 
     Raises
     ------
     CompilationError
         When no compiler works.
     """
-    return build_library(nlp_source(solver), "uv_nlp", NLP_CFLAGS)
+    opts = {k: v for k, v in options.items() if k != "expand"}
+    graph = ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]], ["x", "p"], ["f", "g"])
+    own = (f"{plugin}.",)
+    shared = sorted((k, repr(v)) for k, v in opts.items() if not k.startswith(own))
+    fingerprint = "\0".join([graph.serialize(), plugin, repr(shared)])
+
+    def source() -> str:
+        return nlp_source(ca.nlpsol("nlp", plugin, nlp, {**opts, "expand": False}))
+
+    return build_library(source, "uv_nlp", NLP_CFLAGS, fingerprint=fingerprint)

@@ -421,8 +421,7 @@ class Planner:
         self.solver = None
         if self.compiled:
             try:
-                mx_solver = ca.nlpsol("planner", self.solver_name, nlp, {**opts, "expand": False})
-                library = compile_nlp(mx_solver)
+                library = compile_nlp(nlp, self.solver_name, opts)
                 self.solver = ca.nlpsol("planner", self.solver_name, str(library), opts)
                 self.compiled_library = str(library)
             except CompilationError as exc:

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -314,6 +318,17 @@ def test_compiled_nlp_is_cached_on_disk_and_agrees(
     assert again.cost == pytest.approx(compiled.cost, rel=1e-12)
     warm = second.solve([6.5, 3, 1, 0, 0, D(30)], warm_start=again)
     assert warm.success
+    # another process: the cache key (the serialised NLP graph) is the same there
+    code = (
+        "import warnings; warnings.simplefilter('error')\n"
+        "from uv_casadi import build_model\nfrom uv_casadi.ocp import Planner\n"
+        "p = Planner(build_model(terms='ideal'), intervals=30, t_final=15.0, substeps=2, "
+        "solver='fatrop', compiled=True)\np.build()\nprint(p.compiled_library)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=dict(os.environ), timeout=300, check=False)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == first.compiled_library
 
 
 def test_compiled_without_a_compiler_warns_and_solves(
