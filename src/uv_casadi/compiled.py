@@ -45,6 +45,7 @@ __all__ = [
     "cache_dir",
     "compile_nlp",
     "compile_rollout",
+    "nlp_source",
 ]
 
 CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-fast-math", "-ffp-contract=off")

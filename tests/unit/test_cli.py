@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uv_casadi import Trajectory, build_model, simulate
+from uv_casadi import CompilerWarning, Trajectory, build_model, simulate
 from uv_casadi.cli import main
 
 HEADER = "t,x,y,z,phi,theta,psi,u,v,w,p,q,r,f1,f2,f3,f4"
@@ -289,6 +289,19 @@ def test_plan_with_fatrop_gives_the_ipopt_plan(capsys: pytest.CaptureFixture[str
     by_ipopt, by_fatrop = json.loads(out), json.loads(out_f)
     assert by_fatrop["solver_status"] == "Solve_Succeeded"
     assert by_fatrop["cost"] == pytest.approx(by_ipopt["cost"], rel=1e-6)
+
+
+def test_plan_compiled_without_a_compiler_still_plans(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("UV_CASADI_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", "/nonexistent/cc")
+    with pytest.warns(CompilerWarning, match="interpreter"):
+        code, out, err = run(capsys, "plan", "--target", "4,0,0,0,0,0", "--intervals", "20",
+                             "--substeps", "1", "--model", "ideal", "--compiled",
+                             "--json")  # fmt: skip
+    assert code == 0, err
+    assert json.loads(out)["status"] == "ok"
 
 
 @pytest.mark.parametrize(
