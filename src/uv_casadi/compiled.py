@@ -31,6 +31,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -240,32 +241,41 @@ def build_library(
         folder.mkdir(parents=True, exist_ok=True)
     except OSError:
         folder = Path(tempfile.gettempdir()) / "uv_casadi_cache"
-        folder.mkdir(parents=True, exist_ok=True)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise CompilationError(f"no cache folder can be made: {exc}") from exc
     library = folder / f"{stem}_{key}.so"
     if library.exists():
         return library
     cc = _compiler()
     text = source() if callable(source) else source
-    with tempfile.TemporaryDirectory(prefix="uv_casadi_build_") as tmp:
-        src = Path(tmp) / f"{stem}_{key}.c"
-        src.write_text(text)
-        out = Path(tmp) / "lib.so"
-        try:
-            proc = subprocess.run(
-                [cc, *cflags, "-o", str(out), str(src), "-lm"],
-                capture_output=True,
-                text=True,
-                timeout=1800,
-                check=False,
-            )
-        except (OSError, subprocess.SubprocessError) as exc:
-            raise CompilationError(f"{cc} could not run: {exc}") from exc
-        if proc.returncode != 0:
-            first = (proc.stderr.strip().splitlines() or ["(no message)"])[0]
-            raise CompilationError(f"{cc} failed: {first}")
-        staged = folder / f".{library.name}.{os.getpid()}.tmp"
-        shutil.copyfile(out, staged)
-        os.replace(staged, library)
+    staged = folder / f".{library.name}.{os.getpid()}.{threading.get_ident()}.tmp"
+    try:
+        with tempfile.TemporaryDirectory(prefix="uv_casadi_build_") as tmp:
+            src = Path(tmp) / f"{stem}_{key}.c"
+            src.write_text(text)
+            out = Path(tmp) / "lib.so"
+            try:
+                proc = subprocess.run(
+                    [cc, *cflags, "-o", str(out), str(src), "-lm"],
+                    capture_output=True,
+                    text=True,
+                    timeout=1800,
+                    check=False,
+                )
+            except (OSError, subprocess.SubprocessError) as exc:
+                raise CompilationError(f"{cc} could not run: {exc}") from exc
+            if proc.returncode != 0:
+                first = (proc.stderr.strip().splitlines() or ["(no message)"])[0]
+                raise CompilationError(f"{cc} failed: {first}")
+            # atomic: another process may be building the same library
+            shutil.copyfile(out, staged)
+            os.replace(staged, library)
+    except OSError as exc:
+        raise CompilationError(f"cannot write the library into {folder}: {exc}") from exc
+    finally:
+        staged.unlink(missing_ok=True)
     return library
 
 
@@ -284,9 +294,10 @@ def compile_nlp(nlp: dict[str, Any], plugin: str, options: dict[str, Any]) -> Pa
     Load the result with ``casadi.nlpsol(name, plugin, str(path), options)``.
     The code is generated from the unexpanded graph: it calls one function
     per shooting interval in a loop and stays compact.  The cache key is
-    the serialised NLP graph, the plugin and the options that are not the
-    solver's own (those do not change the generated code), so a cache hit
-    costs neither code generation nor a compiler.
+    the serialised NLP graph, the plugin, the names of the functions it asks
+    for and the options that are not the solver's own (those do not change
+    the generated code), so a cache hit costs neither code generation nor a
+    compiler.
 
     Parameters
     ----------
@@ -303,12 +314,18 @@ def compile_nlp(nlp: dict[str, Any], plugin: str, options: dict[str, Any]) -> Pa
         When no compiler works.
     """
     opts = {k: v for k, v in options.items() if k != "expand"}
+    solver = ca.nlpsol("nlp", plugin, nlp, {**opts, "expand": False})
     graph = ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]], ["x", "p"], ["f", "g"])
+    # the plugin's own options only choose which derivative functions it asks
+    # for (e.g. no Hessian with a quasi-Newton approximation): their names are
+    # in the key, the numeric options are not
     own = (f"{plugin}.",)
     shared = sorted((k, repr(v)) for k, v in opts.items() if not k.startswith(own))
-    fingerprint = "\0".join([graph.serialize(), plugin, repr(shared)])
+    fingerprint = "\0".join(
+        [graph.serialize(), plugin, repr(shared), repr(sorted(solver.get_function()))]
+    )
 
     def source() -> str:
-        return nlp_source(ca.nlpsol("nlp", plugin, nlp, {**opts, "expand": False}))
+        return nlp_source(solver)
 
     return build_library(source, "uv_nlp", NLP_CFLAGS, fingerprint=fingerprint)

@@ -178,7 +178,12 @@ class Planner:
         that reports infeasibility.  ``fatrop``: FATROP, the interior-point
         solver bundled with CasADi that factorises the KKT system stage by
         stage (a Riccati recursion); fixed time and no ``rate_max`` only
-        (both couple the stages).
+        (both couple the stages).  Known limitation of FATROP 1.1.8: on
+        coarse grids it can stall inside one iteration and never return
+        (seen with the restoring model, 10 intervals of 1.5 s, where IPOPT
+        takes 6 iterations; possibly casadi issue 3857, a frozen solve when
+        a trial point is not finite); keep its steps at about 0.5 s or
+        less, or use IPOPT.
     compiled : bool
         Generate C for the NLP's functions and their derivatives, compile it
         once (about 10 s of gcc) and cache the library on disk (see
@@ -266,6 +271,13 @@ class Planner:
         wps = tuple(float(w) for w in waypoints)
         if any(not 0 < w < 1 for w in wps):
             raise InputError(f"waypoints must be fractions of T in (0, 1), got {list(waypoints)}")
+        stages = [round(w * intervals) for w in wps]
+        if any(not 0 < k < intervals for k in stages) or len(set(stages)) < len(stages):
+            raise InputError(
+                f"waypoints: each must fall on its own grid point strictly inside the plan; "
+                f"fractions {list(wps)} fall on points {stages} of 0..{intervals} "
+                "(use more intervals or spread them out)"
+            )
         self.intervals = intervals
         self.t_final = t_final
         self.free_time = free_time
@@ -422,7 +434,10 @@ class Planner:
         if self.compiled:
             try:
                 library = compile_nlp(nlp, self.solver_name, opts)
-                self.solver = ca.nlpsol("planner", self.solver_name, str(library), opts)
+                try:
+                    self.solver = ca.nlpsol("planner", self.solver_name, str(library), opts)
+                except RuntimeError as exc:  # a library from elsewhere, damaged, or foreign
+                    raise CompilationError(f"cannot load {library}: {exc}") from exc
                 self.compiled_library = str(library)
             except CompilationError as exc:
                 warnings.warn(
@@ -749,7 +764,10 @@ class Planner:
                 "target in the time allowed (too far or too fast for the thrust, or blocked)"
             ) + self._one_way_reason()
         else:
-            message = f"not converged: IPOPT status {status}, constraint violation {viol:.2e}"
+            message = (
+                f"not converged: {self.solver_name.upper()} status {status}, "
+                f"constraint violation {viol:.2e}"
+            )
         traj = Trajectory(
             t=t,
             state=X,

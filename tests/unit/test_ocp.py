@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from uv_casadi import InputError, build_model, simulate
+from uv_casadi import CompilerWarning, InputError, build_model, simulate
 from uv_casadi.ocp import InfeasibleRequestError, Planner, plan
 from uv_casadi.plotting import rotation_matrices
 
@@ -282,6 +282,23 @@ def test_fatrop_handles_waypoints_obstacles_and_warm_starts(presets) -> None:  #
     assert warm.success
 
 
+def test_waypoints_must_fall_on_their_own_inner_grid_points(presets) -> None:  # type: ignore[no-untyped-def]
+    model = presets["ideal"]
+    for fractions in ([0.975], [0.01], [0.5, 0.51]):  # stage N, stage 0, one stage twice
+        with pytest.raises(InputError, match="waypoints: each must fall on its own grid point"):
+            Planner(model, intervals=20, waypoints=fractions)
+    Planner(model, intervals=20, waypoints=[0.05, 0.95])  # stages 1 and 19 are fine
+
+
+def test_an_unwritable_cache_is_a_compilation_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Files are written whole or not at all: a failed write is reported, nothing is left."""
+    from uv_casadi.compiled import CFLAGS, CompilationError, build_library
+
+    monkeypatch.setenv("UV_CASADI_CACHE_DIR", "/proc")  # exists, and nothing can be made in it
+    with pytest.raises(CompilationError):
+        build_library("int uv_probe(void) { return 1; }", "uv_probe", CFLAGS)
+
+
 def test_fatrop_refuses_what_couples_the_stages(presets) -> None:  # type: ignore[no-untyped-def]
     model = presets["ideal"]
     with pytest.raises(InputError, match=r"fatrop.*fixed time and no rate_max"):
@@ -329,13 +346,24 @@ def test_compiled_nlp_is_cached_on_disk_and_agrees(
                           env=dict(os.environ), timeout=300, check=False)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == first.compiled_library
+    # IPOPT asks for other derivative functions (its own library), and without an exact
+    # Hessian for fewer still: a quasi-Newton planner must not load the exact one
+    monkeypatch.delenv("CC")
+    ipopt_opts = {**opts, "solver": "ipopt"}
+    by_ipopt = Planner(model, compiled=True, **ipopt_opts)  # type: ignore[arg-type]
+    assert by_ipopt.solve(target).cost == pytest.approx(interpreted.cost, rel=1e-7)
+    assert by_ipopt.compiled_library not in (None, first.compiled_library)
+    monkeypatch.setenv("CC", "/nonexistent/cc")
+    quasi = Planner(model, compiled=True, **ipopt_opts,  # type: ignore[arg-type]
+                    solver_options={"ipopt.hessian_approximation": "limited-memory"})  # fmt: skip
+    with pytest.warns(CompilerWarning, match="no C compiler|could not run|failed"):
+        quasi.build()
+    assert quasi.compiled_library is None
 
 
 def test_compiled_without_a_compiler_warns_and_solves(
     presets, tmp_path: object, monkeypatch: pytest.MonkeyPatch
 ) -> None:  # type: ignore[no-untyped-def]
-    from uv_casadi import CompilerWarning
-
     monkeypatch.setenv("UV_CASADI_CACHE_DIR", str(tmp_path))
     monkeypatch.setenv("CC", "/nonexistent/cc")
     planner = Planner(presets["ideal"], intervals=20, t_final=15.0, substeps=1, compiled=True)
