@@ -294,10 +294,8 @@ def compile_nlp(nlp: dict[str, Any], plugin: str, options: dict[str, Any]) -> Pa
     Load the result with ``casadi.nlpsol(name, plugin, str(path), options)``.
     The code is generated from the unexpanded graph: it calls one function
     per shooting interval in a loop and stays compact.  The cache key is
-    the serialised NLP graph, the plugin, the names of the functions it asks
-    for and the options that are not the solver's own (those do not change
-    the generated code), so a cache hit costs neither code generation nor a
-    compiler.
+    the serialised NLP graph, the plugin and the options, so a cache hit
+    costs neither code generation nor a compiler.
 
     Parameters
     ----------
@@ -314,18 +312,15 @@ def compile_nlp(nlp: dict[str, Any], plugin: str, options: dict[str, Any]) -> Pa
         When no compiler works.
     """
     opts = {k: v for k, v in options.items() if k != "expand"}
-    solver = ca.nlpsol("nlp", plugin, nlp, {**opts, "expand": False})
     graph = ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]], ["x", "p"], ["f", "g"])
-    # the plugin's own options only choose which derivative functions it asks
-    # for (e.g. no Hessian with a quasi-Newton approximation): their names are
-    # in the key, the numeric options are not
-    own = (f"{plugin}.",)
-    shared = sorted((k, repr(v)) for k, v in opts.items() if not k.startswith(own))
+    # every option is in the key: some of the plugin's own choose which
+    # derivative functions it asks for (no Hessian with a quasi-Newton
+    # approximation), and a new value costs one compilation, never a wrong library
     fingerprint = "\0".join(
-        [graph.serialize(), plugin, repr(shared), repr(sorted(solver.get_function()))]
+        [graph.serialize(), plugin, repr(sorted((k, repr(v)) for k, v in opts.items()))]
     )
 
     def source() -> str:
-        return nlp_source(solver)
+        return nlp_source(ca.nlpsol("nlp", plugin, nlp, {**opts, "expand": False}))
 
     return build_library(source, "uv_nlp", NLP_CFLAGS, fingerprint=fingerprint)
