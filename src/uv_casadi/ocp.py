@@ -321,9 +321,7 @@ class Planner:
         args, names = ([x, u, h], ["state", "thrust", "h"]) if self.free_time else (
             [x, u], ["state", "thrust"])  # fmt: skip
         one = ca.Function("substep", args, [step(x, u, h / self.substeps)[0]], names, ["next"])
-        if self.substeps == 1:
-            interval = ca.Function("interval", args, [one(*args)], names, ["next"])
-        elif self.compiled:
+        if self.compiled and self.substeps > 1:
             # the substeps are calls of one step: the generated code holds the
             # derivatives of one step, whatever the number of sub-steps
             margs = [ca.MX.sym("x", n), ca.MX.sym("u", m)]
