@@ -18,7 +18,6 @@ named :class:`casadi.Function` objects it exposes.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -118,8 +117,7 @@ def damping_vector(params: VehicleParams, nu_r: Any) -> Any:
     p = params
     u, v, w, pr, q, r = (nu_r[i] for i in range(6))
     lin = ca.DM(p.linear_damping) * nu_r
-    area = math.pi * p.hull_radius**2
-    x_axial = 0.5 * p.rho * p.cd_axial * area * ca.fabs(u) * u
+    x_axial = p.axial_drag_coefficient * ca.fabs(u) * u
     xs, ws = hull_strips(p.length, p.strip_points)
     coef = 0.5 * p.rho * p.cd_crossflow * 2 * p.hull_radius
     y_c = z_c = m_c = n_c = 0

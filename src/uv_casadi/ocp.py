@@ -806,7 +806,7 @@ class Planner:
         )
         if "damping" in self.lin.terms and p.cd_axial > 0:
             inertia = self.lin.mass_matrix[0, 0]
-            drag = 0.5 * p.rho * p.cd_axial * math.pi * p.hull_radius**2  # N per (m/s)^2
+            drag = p.axial_drag_coefficient
             v_end = self.end_speed_tolerance + abs(float(self.end_velocity[0]))
             if 0 < v_end < 1:
                 coast = inertia / drag * math.log(1.0 / v_end)

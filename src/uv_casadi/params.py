@@ -417,6 +417,11 @@ class VehicleParams:
         return spheroid_added_mass(self.length, 2 * self.hull_radius, self.rho)
 
     @property
+    def axial_drag_coefficient(self) -> float:
+        """Quadratic axial drag 1/2 rho C_D pi r^2 (N per (m/s)^2): X = -c |u| u."""
+        return 0.5 * self.rho * self.cd_axial * math.pi * self.hull_radius**2
+
+    @property
     def body_lift_position(self) -> float:
         """Centre of pressure of the body lift (m from the CG, negative aft)."""
         if self.x_body_lift is not None:
