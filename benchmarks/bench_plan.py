@@ -9,7 +9,9 @@ The ``restoring`` model at rest at the origin to x = 10, y = 5, z = 2 m, yaw
 * this package's :class:`uv_casadi.ocp.Planner` with the same transcription
   (one RK4 step per interval), with IPOPT interpreted (the default) and with
   FATROP on the compiled NLP (``solver="fatrop", compiled=True``), cold and
-  re-solved for a new target from a warm start.
+  re-solved for a new target from a warm start: by the warm-started solver
+  (``warm_newton`` off) and by the Newton corrector (the default,
+  :mod:`uv_casadi.corrector`).
 
 The paths are timed in interleaved rounds (the machine is shared and noisy)
 and each row is the best of its rounds; ratios are to the plain Opti solve.
@@ -117,34 +119,41 @@ def main(argv: list[str] | None = None) -> int:
         sol = opti.solve()
         return int(opti.stats()["iter_count"]), float(sol.value(opti.f))
 
-    def solve(planner: Planner, target: np.ndarray, warm: bool) -> Callable[[], tuple[int, float]]:
+    def solve(planner: Planner, target: np.ndarray, warm: str) -> Callable[[], tuple[int, float]]:
         def run() -> tuple[int, float]:
+            planner.warm_newton = warm == "newton"
             res = planner.solve(target, warm_start=ref[planner.solver_name] if warm else None)
             assert res.success, res.message
+            assert res.method == (warm if warm == "newton" else planner.solver_name)
             return res.iterations, res.cost
 
         return run
 
     paths = {"plain Opti (expand), IPOPT": plain}
     for label, planner in (("IPOPT", ipopt), ("FATROP, compiled", fatrop)):
-        paths[f"uv_casadi {label}, cold"] = solve(planner, TARGET, False)
-        paths[f"uv_casadi {label}, new target, cold"] = solve(planner, NEW_TARGET, False)
-        paths[f"uv_casadi {label}, new target, warm"] = solve(planner, NEW_TARGET, True)
-        paths[f"uv_casadi {label}, near target, cold"] = solve(planner, NEAR_TARGET, False)
-        paths[f"uv_casadi {label}, near target, warm"] = solve(planner, NEAR_TARGET, True)
+        paths[f"uv_casadi {label}, cold"] = solve(planner, TARGET, "")
+        for which, target in (("new", NEW_TARGET), ("near", NEAR_TARGET)):
+            paths[f"uv_casadi {label}, {which} target, cold"] = solve(planner, target, "")
+            paths[f"uv_casadi {label}, {which} target, warm"] = solve(planner, target, "solver")
+            paths[f"uv_casadi {label}, {which} target, Newton"] = solve(planner, target, "newton")
     best = interleaved(paths, args.rounds)
 
     t_plain = best["plain Opti (expand), IPOPT"][0]
     print(f"reference manoeuvre, {N} intervals, one RK4 step each; best of {args.rounds} "
           "interleaved rounds")  # fmt: skip
-    print(f"{'path':46s} {'time (ms)':>10s} {'iter':>5s} {'cost (N^2 s)':>13s} {'vs plain':>9s}")
+    print(f"{'path':48s} {'time (ms)':>10s} {'iter':>5s} {'cost (N^2 s)':>13s} {'vs plain':>9s}")
     for name, (sec, it, cost) in best.items():
-        print(f"{name:46s} {sec * 1e3:10.1f} {it:5d} {cost:13.4f} {t_plain / sec:8.2f}x")
-    for label in ("IPOPT", "FATROP, compiled"):
-        for which in ("new", "near"):
+        print(f"{name:48s} {sec * 1e3:10.1f} {it:5d} {cost:13.4f} {t_plain / sec:8.2f}x")
+    for which in ("new", "near"):
+        fastest_cold = min(best[f"uv_casadi {label}, {which} target, cold"][0]
+                           for label in ("IPOPT", "FATROP, compiled"))  # fmt: skip
+        for label in ("IPOPT", "FATROP, compiled"):
             cold = best[f"uv_casadi {label}, {which} target, cold"][0]
             warm = best[f"uv_casadi {label}, {which} target, warm"][0]
-            print(f"warm re-solve vs cold, {which} target, {label}: {cold / warm:.2f}x faster")
+            newton = best[f"uv_casadi {label}, {which} target, Newton"][0]
+            print(f"{which} target, {label}: warm-started solver {cold / warm:.2f}x faster than "
+                  f"cold, Newton corrector {cold / newton:.2f}x (and {fastest_cold / newton:.2f}x "
+                  "faster than the fastest cold solve)")  # fmt: skip
     print(f"first build: plain Opti {build_plain * 1e3:.0f} ms (+ first solve "
           f"{first_plain * 1e3:.0f} ms); uv_casadi IPOPT {build_ipopt * 1e3:.0f} ms; "
           f"uv_casadi FATROP compiled {build_fatrop:.1f} s into an empty cache, the same "

@@ -37,6 +37,7 @@ import casadi as ca
 import numpy as np
 
 from .compiled import CompilationError, compile_nlp
+from .corrector import NewtonCorrector
 from .errors import CompilerWarning, InputError, UvCasadiError
 from .integrators import make_step
 from .kinematics import rotation_matrices
@@ -85,6 +86,9 @@ class PlanResult:
         Duration (s) (optimised when the time is free).
     message : str
         In words: what happened.
+    method : str
+        What found it: ``ipopt``, ``fatrop``, or ``newton`` (a warm re-solve
+        by the Newton corrector, :mod:`uv_casadi.corrector`).
     """
 
     trajectory: Trajectory
@@ -96,6 +100,7 @@ class PlanResult:
     max_violation: float
     t_final: float
     message: str
+    method: str = ""
     _warm: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     def summary(self) -> dict[str, Any]:
@@ -109,6 +114,7 @@ class PlanResult:
             "max_violation": self.max_violation,
             "t_final": self.t_final,
             "message": self.message,
+            "method": self.method,
         }
 
 
@@ -191,6 +197,14 @@ class Planner:
         in any process, load it in milliseconds.  Falls back to CasADi's
         interpreter with a :class:`~uv_casadi.errors.CompilerWarning` where no
         compiler works.
+    warm_newton : bool
+        Warm re-solves (``solve(..., warm_start=plan)``) first try the Newton
+        corrector (:mod:`uv_casadi.corrector`): Newton's method on the KKT
+        conditions with the previous plan's active set, a banded solve per
+        step.  Its result is kept only if it is a KKT point of the whole
+        problem (every constraint and bound holds, every active multiplier
+        has the right sign); otherwise the warm-started solver takes over.
+        Fixed time only (a free duration couples every stage).  Default True.
     solver_options : dict
         Passed to the solver (e.g. ``{"ipopt.max_iter": 300}``).
     """
@@ -218,6 +232,7 @@ class Planner:
         end_velocity: Any = None,
         solver: str = "ipopt",
         compiled: bool = False,
+        warm_newton: bool = True,
         solver_options: dict[str, Any] | None = None,
     ) -> None:
         if not isinstance(model, VehicleModel):
@@ -237,6 +252,8 @@ class Planner:
             )
         if not isinstance(compiled, bool):
             raise InputError(f"compiled must be True or False, got {compiled!r}")
+        if not isinstance(warm_newton, bool):
+            raise InputError(f"warm_newton must be True or False, got {warm_newton!r}")
         if objective == "time" and not free_time:
             raise InputError("objective: 'time' needs free_time=True")
         if free_time and objective == "energy" and not time_weight > 0:
@@ -298,6 +315,8 @@ class Planner:
         self.solver_name = solver
         self.compiled = compiled
         self.solver_options = dict(solver_options or {})
+        self.warm_newton = warm_newton and not free_time
+        self._corrector: NewtonCorrector | None = None
         self.compiled_library: str | None = None
         self.solver: Any = None  # built on the first solve that passes the checks
 
@@ -448,6 +467,7 @@ class Planner:
             self.solver = ca.nlpsol("planner", self.solver_name, nlp, opts)
         self._nlp, self._opts = nlp, opts
         self._warm_solver: Any = None
+        self._corrector = None
         self._g_fn = ca.Function("constraints", [W, P], [nlp["g"]])
         self._energy_fn = ca.Function("energy", [W, P], [energy])
         self.n_w = n_w
@@ -716,7 +736,9 @@ class Planner:
             "p": params, "lbx": self._lbx, "ubx": self._ubx, "lbg": self._lbg, "ubg": self._ubg,
         }  # fmt: skip
         solver = self.solver
-        if warm_start is not None and warm_start._warm.get("x") is not None:
+        warm = warm_start is not None and warm_start._warm.get("x") is not None
+        if warm:
+            assert warm_start is not None
             if warm_start._warm["x"].size != self.n_w:
                 raise InputError("warm_start: that plan has another problem structure")
             args["x0"] = self._shifted(warm_start, x0, tgt)
@@ -726,11 +748,22 @@ class Planner:
         else:
             args["x0"] = self.initial_guess(x0, tgt, obs)
         t0 = time.perf_counter()
-        sol = solver(**args)
+        newton = None
+        sol: dict[str, Any]
+        corrector = self._newton() if warm and self.warm_newton else None
+        if corrector is not None:
+            newton = corrector.solve(args["x0"], args["lam_g0"], args["lam_x0"], params)
+        if newton is not None and newton.success:
+            sol = {"x": newton.w, "f": newton.cost, "lam_x": newton.lam_x, "lam_g": newton.lam_g}
+            stats: dict[str, Any] = {"iter_count": newton.iterations}
+            method = "newton"
+        else:
+            sol = solver(**args)
+            stats = solver.stats()
+            method = self.solver_name
         elapsed = time.perf_counter() - t0
-        stats = solver.stats()
-        if self.solver_name == "ipopt":
-            status = str(stats.get("return_status", "unknown"))
+        if method == "newton" or self.solver_name == "ipopt":
+            status = str(stats.get("return_status", "Solve_Succeeded"))
         elif stats.get("success"):
             status = "Solve_Succeeded"
         else:
@@ -754,7 +787,9 @@ class Planner:
         X, U, T = self._unpack(w)
         t = np.linspace(0.0, T, N + 1)
         thrust = np.vstack([U, U[-1:]])
-        if success:
+        if success and method == "newton":
+            message = f"Newton corrector converged in {int(stats['iter_count'])} steps"
+        elif success:
             message = f"converged in {int(stats.get('iter_count', 0))} iterations"
         elif status == "Infeasible_Problem_Detected":
             message = (
@@ -774,7 +809,11 @@ class Planner:
                 "model": self.model.describe(),
                 "params": self.model.params_dict(),
                 "planner": self.describe(),
-                "solver": {"status": status, "iterations": int(stats.get("iter_count", 0))},
+                "solver": {
+                    "method": method,
+                    "status": status,
+                    "iterations": int(stats.get("iter_count", 0)),
+                },
             },
         )
         return PlanResult(
@@ -787,6 +826,7 @@ class Planner:
             max_violation=viol,
             t_final=T,
             message=message,
+            method=method,
             _warm={
                 "x": w,
                 "lam_x": np.asarray(sol["lam_x"]).ravel(),
@@ -827,6 +867,28 @@ class Planner:
         X[:, :6] += (1 - blend) * (start[:6] - old_start[:6]) + blend * (target - old_target)
         X[:, 6:] += (1 - blend) * (start[6:] - old_start[6:])
         return self._pack(X, U, T)
+
+    def _newton(self) -> NewtonCorrector | None:
+        """The Newton corrector on this NLP's exact derivatives (built once; None if unusable)."""
+        if self._corrector is None:
+            try:
+                if self.compiled_library:
+                    fns = [ca.external(name, self.compiled_library)
+                           for name in ("nlp_grad", "nlp_jac_g", "nlp_hess_l")]  # fmt: skip
+                else:
+                    fns = [self.solver.get_function(name)
+                           for name in ("nlp_grad", "nlp_jac_g", "nlp_hess_l")]  # fmt: skip
+            except RuntimeError:  # e.g. a quasi-Newton IPOPT has no exact Hessian
+                self.warm_newton = False
+                return None
+            N, stage_len = self.intervals, 12 + self.lin.n_thrusters
+            stages = np.minimum(np.arange(self.n_w) // stage_len, N)
+            self._corrector = NewtonCorrector.try_build(
+                *fns, stages, self._lbg, self._ubg, self._lbx, self._ubx
+            )
+            if self._corrector is None:
+                self.warm_newton = False
+        return self._corrector
 
     def _warm(self) -> Any:
         """The same NLP with the solver's warm-start options (built once, on first use).
