@@ -7,13 +7,14 @@ applies Newton's method to the first-order (KKT) conditions of the NLP,
 
     grad f(w) + J(w)^T lam_g + lam_x = 0,   g_A(w) = b_A,   w_B = b_B,
 
-from the previous primal-dual point with the new parameters (its first step
-is the tangential predictor of parametric NLP).  Because the decision
+from the previous primal-dual point (its states moved to the new start and
+target) with the new parameters.  Because the decision
 vector and the constraints are laid out stage by stage, the KKT matrix
 ordered stage by stage is banded (half-bandwidth about 1.7 times a stage's
-variables), so each step is one banded LU factorisation (LAPACK ``gbsv``,
-O(N) work) on CasADi's exact Hessian of the Lagrangian and constraint
-Jacobian (compiled when the planner is).
+variables), so each step is one banded LU factorisation (LAPACK ``gbtrf``,
+O(N) work; a step reuses it while the residual halves) on CasADi's exact
+Hessian of the Lagrangian and constraint Jacobian (compiled when the planner
+is).
 
 The result is accepted only if it is a KKT point of the *full* NLP: the
 residuals below ``tol``, every constraint and bound left out of the active
@@ -83,6 +84,22 @@ class CorrectorResult:
     cost: float
     iterations: int
     reason: str
+
+
+def _sides(lam: np.ndarray, tol: float) -> np.ndarray:
+    """+1 where a multiplier marks the upper bound active, -1 the lower, 0 neither."""
+    return np.where(lam > tol, 1, np.where(lam < -tol, -1, 0))
+
+
+def _at_bound(
+    side: np.ndarray, lam: np.ndarray, value: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> np.ndarray:
+    """Whether each constraint is closer to the bound its side names than its multiplier is
+    to zero (an interior-point solution leaves slack * multiplier at about its barrier
+    parameter: a small multiplier with a larger slack marks an inactive constraint)."""
+    with np.errstate(invalid="ignore"):
+        gap = np.where(side > 0, hi - value, np.where(side < 0, value - lo, np.inf))
+    return np.abs(gap) < np.abs(lam)
 
 
 class _Evaluator:
@@ -220,6 +237,7 @@ class NewtonCorrector:
         max_iter: int = 30,
         max_active_set_changes: int = 4,
         active_tol: float = 1e-6,
+        previous: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> CorrectorResult:
         """Newton's method from ``(w0, lam_g0, lam_x0)`` with the active set they define.
 
@@ -241,7 +259,12 @@ class NewtonCorrector:
         max_active_set_changes : int
             Corrections of the active set before giving up.
         active_tol : float
-            A multiplier larger in magnitude marks its constraint active.
+            A multiplier larger in magnitude marks its constraint active, if
+            also (with ``previous``) the constraint's distance to its bound
+            there is smaller than the multiplier (interior-point solvers
+            leave small multipliers on constraints close to their bounds).
+        previous : (w, g), optional
+            The previous solution and its constraint values.
         """
         w, lam = self._w, self._lam
         w[:] = w0
@@ -251,9 +274,13 @@ class NewtonCorrector:
         # the active set, as +1 (upper bound), -1 (lower bound) or 0 (inactive):
         # equalities, then the inequalities and bounds with a multiplier
         eq_g, eq_x = lbg == ubg, lbx == ubx
-        side_g = np.where(lam_g0 > active_tol, 1, np.where(lam_g0 < -active_tol, -1, 0))
+        side_g = _sides(lam_g0, active_tol)
+        side_x = _sides(lam_x0, active_tol)
+        if previous is not None:
+            w_prev, g_prev = previous
+            side_g[~_at_bound(side_g, lam_g0, g_prev, lbg, ubg)] = 0
+            side_x[~_at_bound(side_x, lam_x0, w_prev, lbx, ubx)] = 0
         side_g[eq_g] = -1
-        side_x = np.where(lam_x0 > active_tol, 1, np.where(lam_x0 < -active_tol, -1, 0))
         side_x[eq_x] = -1
         iterations = 0
         reason = ""

@@ -71,10 +71,10 @@ class PlanResult:
     trajectory : Trajectory
         States on the grid and the thrust profile (zero-order hold).
     success : bool
-        IPOPT converged (``Solve_Succeeded`` or ``Solved_To_Acceptable_Level``)
+        The solver converged (``Solve_Succeeded`` or ``Solved_To_Acceptable_Level``)
         and the constraints hold to ``tolerance``.
     status : str
-        IPOPT's return status.
+        The solver's return status (``Solve_Succeeded`` for the Newton corrector).
     iterations : int
     cost : float
         Objective (N^2 s for energy, s for time).
@@ -735,29 +735,39 @@ class Planner:
         args: dict[str, Any] = {
             "p": params, "lbx": self._lbx, "ubx": self._ubx, "lbg": self._lbg, "ubg": self._ubg,
         }  # fmt: skip
-        solver = self.solver
         warm = warm_start is not None and warm_start._warm.get("x") is not None
         if warm:
             assert warm_start is not None
-            if warm_start._warm["x"].size != self.n_w:
+            if (
+                warm_start._warm["x"].size != self.n_w
+                or warm_start._warm["lam_g"].size != self._lbg.size
+            ):
                 raise InputError("warm_start: that plan has another problem structure")
             args["x0"] = self._shifted(warm_start, x0, tgt)
             args["lam_x0"] = warm_start._warm["lam_x"]
             args["lam_g0"] = warm_start._warm["lam_g"]
-            solver = self._warm()
         else:
             args["x0"] = self.initial_guess(x0, tgt, obs)
         t0 = time.perf_counter()
         newton = None
         sol: dict[str, Any]
         corrector = self._newton() if warm and self.warm_newton else None
-        if corrector is not None:
-            newton = corrector.solve(args["x0"], args["lam_g0"], args["lam_x0"], params)
+        if corrector is not None and warm_start is not None:
+            memo = warm_start._warm
+            previous = (memo["x"], memo["g"]) if "g" in memo else None
+            newton = corrector.solve(
+                args["x0"], args["lam_g0"], args["lam_x0"], params, previous=previous
+            )
         if newton is not None and newton.success:
             sol = {"x": newton.w, "f": newton.cost, "lam_x": newton.lam_x, "lam_g": newton.lam_g}
             stats: dict[str, Any] = {"iter_count": newton.iterations}
             method = "newton"
         else:
+            # the warm-start solver is built on first need (not when Newton succeeds),
+            # and its construction is not part of the solve time
+            t_build = time.perf_counter()
+            solver = self._warm() if warm else self.solver
+            t0 += time.perf_counter() - t_build
             sol = solver(**args)
             stats = solver.stats()
             method = self.solver_name
@@ -791,6 +801,8 @@ class Planner:
             message = f"Newton corrector converged in {int(stats['iter_count'])} steps"
         elif success:
             message = f"converged in {int(stats.get('iter_count', 0))} iterations"
+            if newton is not None:
+                message += f" (after the Newton corrector gave up: {newton.reason})"
         elif status == "Infeasible_Problem_Detected":
             message = (
                 "infeasible: IPOPT found no thrust profile within the bounds that reaches the "
@@ -813,6 +825,7 @@ class Planner:
                     "method": method,
                     "status": status,
                     "iterations": int(stats.get("iter_count", 0)),
+                    "newton": None if newton is None else newton.reason or "converged",
                 },
             },
         )
@@ -831,6 +844,7 @@ class Planner:
                 "x": w,
                 "lam_x": np.asarray(sol["lam_x"]).ravel(),
                 "lam_g": np.asarray(sol["lam_g"]).ravel(),
+                "g": g,
                 "target": tgt,
             },
         )
@@ -957,6 +971,7 @@ class Planner:
             "end_speed_tolerance": self.end_speed_tolerance,
             "solver": self.solver_name,
             "compiled": self.compiled,
+            "warm_newton": self.warm_newton,
             "solver_options": self.solver_options,
         }
 

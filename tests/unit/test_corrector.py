@@ -37,8 +37,7 @@ def kkt_error(planner: Planner, result: PlanResult, params: np.ndarray) -> float
     lbg, ubg, lbx, ubx = planner._lbg, planner._ubg, planner._lbx, planner._ubx
     with np.errstate(invalid="ignore"):  # 0 * inf where a side has no bound
         errors = _kkt_terms(grad, g, w, lam_g, lam_x, lbg, ubg, lbx, ubx)
-    finite = [np.where(np.isfinite(e), e, 0.0) for e in errors]
-    return float(max(np.max(e, initial=0.0) for e in finite))
+    return float(max(np.max(e, initial=0.0) for e in errors))  # NaN anywhere: NaN, and fails
 
 
 def _kkt_terms(*a: np.ndarray) -> list[np.ndarray]:
@@ -95,9 +94,10 @@ def test_a_new_start_state_is_corrected_too(restoring) -> None:  # type: ignore[
     assert np.allclose(warm.trajectory.state[0], start)
 
 
-def test_active_thrust_bounds_and_a_changing_active_set(restoring) -> None:  # type: ignore[no-untyped-def]
+@pytest.mark.parametrize("solver", ["ipopt", "fatrop"])
+def test_active_thrust_bounds_and_a_changing_active_set(restoring, solver: str) -> None:  # type: ignore[no-untyped-def]
     """With |f| <= 3 N the plan rides its bounds; the next plan rides them longer."""
-    planner = Planner(restoring, thrust_min=-3.0, thrust_max=3.0, **SHORT)  # type: ignore[arg-type]
+    planner = Planner(restoring, thrust_min=-3.0, thrust_max=3.0, solver=solver, **SHORT)  # type: ignore[arg-type]
     target = [10.3, 5.2, 2.1, 0, 0, D(47)]
     first = planner.solve(TARGET)
     warm = planner.solve(target, warm_start=first)
@@ -194,3 +194,21 @@ def test_rate_bound_waypoint_and_target_tolerance(restoring) -> None:  # type: i
     assert np.allclose(warm.trajectory.state[15, :3], [5.2, 3, 1.0], atol=1e-8)
     params = np.concatenate([params_for(target), [5.2, 3, 1.0]])
     assert kkt_error(planner, warm, params) < 1e-7
+
+
+def test_depth_window_at_the_start_and_another_structure(restoring) -> None:  # type: ignore[no-untyped-def]
+    """Starting at the surface with the window's edge there, the solvers leave small
+    multipliers on the neighbouring stages' depth bounds; only bounds actually held count
+    as active.  A plan of another structure is refused as a warm start, in words."""
+    planner = Planner(restoring, depth_window=(0.0, 3.0), **SHORT)  # type: ignore[arg-type]
+    first = planner.solve(TARGET)
+    held = np.abs(first.trajectory.state[:, 2]) < 1e-6
+    assert held[0] and not held[1:].any()
+    target = [10.2, 5.1, 2.05, 0, 0, D(46)]
+    warm = planner.solve(target, warm_start=first)
+    assert warm.success and warm.method == "newton"
+    assert kkt_error(planner, warm, params_for(target)) < 1e-7
+    assert warm.trajectory.state[:, 2].min() >= -1e-9
+    other = Planner(restoring, obstacles=1, **SHORT)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="warm_start: that plan has another problem structure"):
+        other.solve(TARGET, obstacles=[[5, 2.5, 1, 1.0]], warm_start=first)

@@ -334,7 +334,9 @@ def test_compiled_nlp_is_cached_on_disk_and_agrees(
     assert second.compiled_library == first.compiled_library
     assert again.cost == pytest.approx(compiled.cost, rel=1e-12)
     warm = second.solve([6.5, 3, 1, 0, 0, D(30)], warm_start=again)
-    assert warm.success
+    assert warm.success and warm.method == "newton"  # on the compiled derivatives
+    reference = Planner(model, **opts).solve([6.5, 3, 1, 0, 0, D(30)])  # type: ignore[arg-type]
+    assert warm.cost == pytest.approx(reference.cost, rel=1e-8)
     # another process: the cache key (the serialised NLP graph) is the same there
     code = (
         "import warnings; warnings.simplefilter('error')\n"
