@@ -33,6 +33,8 @@ not unique there, the plan is).
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -84,6 +86,19 @@ class CorrectorResult:
     cost: float
     iterations: int
     reason: str
+
+
+_WORKER: tuple[int, ThreadPoolExecutor] | None = None
+
+
+def _worker() -> ThreadPoolExecutor:
+    """One background thread, shared by all correctors (created on first use, and again in
+    a forked process, where the parent's thread does not exist)."""
+    global _WORKER
+    if _WORKER is None or _WORKER[0] != os.getpid():
+        pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="uv_casadi_newton")
+        _WORKER = (os.getpid(), pool)
+    return _WORKER[1]
 
 
 def _sides(lam: np.ndarray, tol: float) -> np.ndarray:
@@ -366,7 +381,11 @@ class NewtonCorrector:
                 return False, steps, f"no convergence in the Newton steps (residual {res:.1e})"
             # a simplified step reuses the last factorisation while it contracts well
             if factors is None or res > CHORD_CONTRACTION * res_prev:
-                values = np.concatenate([self._hess()[-1], self._jac()[1]])
+                # the Jacobian on a second thread while this one evaluates the
+                # Hessian (CasADi releases the GIL while it evaluates)
+                jac = _worker().submit(self._jac)
+                hess_nz = self._hess()[-1]
+                values = np.concatenate([hess_nz, jac.result()[1]])
                 band_t.fill(0.0)
                 np.put(band_t, dest, values.take(src))
                 np.put(band_t, diag_dest, diag_value)

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import multiprocessing
+from typing import Any
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -212,3 +215,25 @@ def test_depth_window_at_the_start_and_another_structure(restoring) -> None:  # 
     other = Planner(restoring, obstacles=1, **SHORT)  # type: ignore[arg-type]
     with pytest.raises(InputError, match="warm_start: that plan has another problem structure"):
         other.solve(TARGET, obstacles=[[5, 2.5, 1, 1.0]], warm_start=first)
+
+
+def _re_solve_in_child(planner: Planner, first: PlanResult, queue: Any) -> None:
+    queue.put(planner.solve([10.3, 5, 2, 0, 0, D(46)], warm_start=first).method)
+
+
+def test_a_forked_process_re_solves_too(restoring) -> None:  # type: ignore[no-untyped-def]
+    """The corrector evaluates on a helper thread; a forked child (multiprocessing on
+    Linux) must get a thread of its own rather than wait for its parent's."""
+    planner = Planner(restoring, intervals=20, t_final=10.0, substeps=1)
+    first = planner.solve([10, 5, 2, 0, 0, D(45)])
+    assert planner.solve([10.2, 5, 2, 0, 0, D(45)], warm_start=first).method == "newton"
+    ctx = multiprocessing.get_context("fork")
+    queue = ctx.Queue()
+    child = ctx.Process(target=_re_solve_in_child, args=(planner, first, queue))
+    child.start()
+    try:
+        assert queue.get(timeout=120) == "newton"
+    finally:
+        child.join(timeout=10)
+        if child.is_alive():
+            child.kill()
