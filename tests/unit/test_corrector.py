@@ -237,3 +237,17 @@ def test_a_forked_process_re_solves_too(restoring) -> None:  # type: ignore[no-u
         child.join(timeout=10)
         if child.is_alive():
             child.kill()
+
+
+def test_a_free_duration_is_not_banded(restoring) -> None:  # type: ignore[no-untyped-def]
+    """T enters every stage's dynamics: its column makes the KKT matrix dense, and the
+    corrector declines it (the planner does not even try)."""
+    planner = Planner(restoring, free_time=True, time_weight=5.0, intervals=20, t_final=10.0)
+    planner.build()
+    fns = [planner.solver.get_function(n) for n in ("nlp_grad", "nlp_jac_g", "nlp_hess_l")]
+    stages = np.minimum(np.arange(planner.n_w) // 16, 20)
+    args = (stages, planner._lbg, planner._ubg, planner._lbx, planner._ubx)
+    with pytest.raises(ValueError, match="KKT half-bandwidth"):
+        NewtonCorrector(*fns, *args)
+    assert NewtonCorrector.try_build(*fns, *args) is None
+    assert planner.warm_newton is False
