@@ -159,8 +159,7 @@ class NewtonCorrector:
     ------
     ValueError
         When the KKT matrix is not banded enough for the corrector (see
-        :data:`MAX_BANDWIDTH`); :attr:`available` is then False instead when
-        built through :meth:`try_build`.
+        :data:`MAX_BANDWIDTH`); :meth:`try_build` returns None instead.
     """
 
     def __init__(
@@ -223,7 +222,7 @@ class NewtonCorrector:
             raise ValueError(f"KKT half-bandwidth {max(self.kl, self.ku)} exceeds {MAX_BANDWIDTH}")
         self._n = n
         self._kkt_rows = rows  # unknown index of each KKT entry's row
-        # LAPACK gbsv storage, (2 kl + ku + 1, n) in Fortran order: entry
+        # LAPACK band storage (gbtrf), (2 kl + ku + 1, n) in Fortran order: entry
         # (i, j) at row kl + ku + i - j of column j; kept as its transpose
         self._band_rows = 2 * self.kl + self.ku + 1
         self._flat = pc * self._band_rows + (self.kl + self.ku + pr - pc)
@@ -358,7 +357,7 @@ class NewtonCorrector:
         set_diag = replaced.copy()
         set_diag[n_w:] = True
         diag_dest, diag_value = self._diag[set_diag], diag_value[set_diag]
-        band_t = np.zeros((self._n, self._band_rows))  # the transpose of gbsv's band
+        band_t = np.zeros((self._n, self._band_rows))  # the transpose of gbtrf's band
         rhs = np.zeros(self._n)
         factors: tuple[np.ndarray, np.ndarray] | None = None
         res_prev = res_first = np.inf

@@ -317,6 +317,7 @@ class Planner:
         self.solver_options = dict(solver_options or {})
         self.warm_newton = warm_newton and not free_time
         self._corrector: NewtonCorrector | None = None
+        self._no_corrector = False
         self.compiled_library: str | None = None
         self.solver: Any = None  # built on the first solve that passes the checks
 
@@ -468,6 +469,7 @@ class Planner:
         self._nlp, self._opts = nlp, opts
         self._warm_solver: Any = None
         self._corrector = None
+        self._no_corrector = False  # set when this NLP cannot have one
         self._g_fn = ca.Function("constraints", [W, P], [nlp["g"]])
         self._energy_fn = ca.Function("energy", [W, P], [energy])
         self.n_w = n_w
@@ -751,7 +753,8 @@ class Planner:
         t0 = time.perf_counter()
         newton = None
         sol: dict[str, Any]
-        corrector = self._newton() if warm and self.warm_newton else None
+        use_newton = warm and self.warm_newton and not self._no_corrector
+        corrector = self._newton() if use_newton else None
         if corrector is not None and warm_start is not None:
             memo = warm_start._warm
             previous = (memo["x"], memo["g"]) if "g" in memo else None
@@ -772,8 +775,10 @@ class Planner:
             stats = solver.stats()
             method = self.solver_name
         elapsed = time.perf_counter() - t0
-        if method == "newton" or self.solver_name == "ipopt":
-            status = str(stats.get("return_status", "Solve_Succeeded"))
+        if method == "newton":
+            status = "Solve_Succeeded"  # only a verified KKT point is returned by it
+        elif self.solver_name == "ipopt":
+            status = str(stats.get("return_status", "unknown"))
         elif stats.get("success"):
             status = "Solve_Succeeded"
         else:
@@ -893,15 +898,14 @@ class Planner:
                     fns = [self.solver.get_function(name)
                            for name in ("nlp_grad", "nlp_jac_g", "nlp_hess_l")]  # fmt: skip
             except RuntimeError:  # e.g. a quasi-Newton IPOPT has no exact Hessian
-                self.warm_newton = False
+                self._no_corrector = True
                 return None
             N, stage_len = self.intervals, 12 + self.lin.n_thrusters
             stages = np.minimum(np.arange(self.n_w) // stage_len, N)
             self._corrector = NewtonCorrector.try_build(
                 *fns, stages, self._lbg, self._ubg, self._lbx, self._ubx
             )
-            if self._corrector is None:
-                self.warm_newton = False
+            self._no_corrector = self._corrector is None
         return self._corrector
 
     def _warm(self) -> Any:
