@@ -28,7 +28,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from uv_casadi import VehicleParams, build_model, simulate
-from uv_casadi.integrators import Rollout
+from uv_casadi.simulation import Rollout
 
 N_STEPS = 2000
 DT = 0.01
@@ -92,7 +92,7 @@ def cold_compile_cost() -> float:
     import tempfile
 
     code = (
-        "import time; from uv_casadi import build_model; from uv_casadi.integrators import Rollout;"
+        "import time; from uv_casadi import build_model; from uv_casadi.simulation import Rollout;"
         "m=build_model(terms='restoring', kinematics='euler');"
         "t1=time.perf_counter(); r=Rollout(m, compiled=True); assert r.is_compiled;"
         "print(time.perf_counter()-t1)"
@@ -108,7 +108,7 @@ def cold_compile_cost() -> float:
 def second_process_cost() -> float:
     code = (
         "import time; t=time.perf_counter();"
-        "from uv_casadi import build_model; from uv_casadi.integrators import Rollout;"
+        "from uv_casadi import build_model; from uv_casadi.simulation import Rollout;"
         "m=build_model(terms='restoring', kinematics='euler');"
         "t1=time.perf_counter(); r=Rollout(m, compiled=True); assert r.is_compiled;"
         "print(time.perf_counter()-t1)"

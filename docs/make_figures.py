@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from uv_casadi import PAPER_CASES, VehicleParams, build_model, simulate
-from uv_casadi.autopilot import depth_heading_manoeuvre
+from uv_casadi.analysis import depth_heading_manoeuvre
 from uv_casadi.plotting import plot_comparison
 
 HERE = Path(__file__).parent

@@ -3,9 +3,14 @@
 The 6-DOF model of the ENSEM Casablanca "four-propellers underwater drone"
 built symbolically (Euler-angle or quaternion kinematics, restoring forces,
 the 6x4 thrust matrix, added mass, Coriolis, damping, currents), a compiled
-RK4 simulator, the paper's thrust cases, exact linearisation
-(:mod:`uv_casadi.linearize`, :mod:`uv_casadi.autopilot`) and optimal
-manoeuvres (:mod:`uv_casadi.ocp`).  Start with::
+RK4 simulator, the paper's thrust cases, exact linearisation and the LQR
+autopilot (:mod:`uv_casadi.analysis`) and optimal manoeuvres
+(:mod:`uv_casadi.ocp`).  The subpackages follow the flow of data:
+:mod:`uv_casadi.model` (parameters, parameter files, hydrodynamics,
+kinematics, the symbolic model) -> :mod:`uv_casadi.simulation` (integrators,
+compiled code, :func:`simulate`, results) -> :mod:`uv_casadi.analysis` and
+:mod:`uv_casadi.ocp` -> :mod:`uv_casadi.plotting` -> :mod:`uv_casadi.cli`.
+Start with::
 
     from uv_casadi import VehicleParams, build_model, simulate
     model = build_model(VehicleParams(), terms="restoring")
@@ -17,19 +22,38 @@ from __future__ import annotations
 
 from importlib.metadata import PackageNotFoundError, version
 
+from . import _compat
 from .errors import (
+    CompilationError,
     CompilerWarning,
     EulerSingularityError,
+    InfeasibleRequestError,
     InputError,
     NonFiniteStateError,
     SimulationError,
     UvCasadiError,
 )
-from .integrators import RK4, ButcherTableau, Rollout, make_rollout, make_step
-from .model import PRESETS, TERMS, VehicleModel, build_model
-from .params import ThrusterLayout, VehicleParams, paper_thruster_layout
-from .results import Trajectory
-from .simulate import PAPER_CASES, simulate
+from .model import (
+    PRESETS,
+    TERMS,
+    ThrusterLayout,
+    VehicleModel,
+    VehicleParams,
+    build_model,
+    paper_thruster_layout,
+)
+from .simulation import (
+    PAPER_CASES,
+    RK4,
+    ButcherTableau,
+    Rollout,
+    Trajectory,
+    make_rollout,
+    make_step,
+    simulate,
+)
+
+_compat.install()
 
 try:
     __version__ = version("uv_casadi")
@@ -42,8 +66,10 @@ __all__ = [
     "RK4",
     "TERMS",
     "ButcherTableau",
+    "CompilationError",
     "CompilerWarning",
     "EulerSingularityError",
+    "InfeasibleRequestError",
     "InputError",
     "NonFiniteStateError",
     "Rollout",

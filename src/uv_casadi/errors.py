@@ -1,9 +1,21 @@
-"""Exceptions and warnings raised by :mod:`uv_casadi`.
+"""The exceptions and warnings of :mod:`uv_casadi`: one hierarchy for the package.
 
-Bad input raises :class:`InputError`, a :class:`ValueError`, whose message
-names the argument, what was expected and what came.  A simulation that
-cannot go on raises a :class:`SimulationError` carrying the time at which it
-stopped.
+Every error raised on purpose is a :class:`UvCasadiError`:
+
+- :class:`InputError` (a :class:`ValueError`): an argument, a parameter or a
+  file's content is not what was expected.  It carries the name of the
+  Python argument (``argument``) and what was wrong with it (``detail``), so
+  that a front end (the command line) can name its own flag for it.
+- :class:`InfeasibleRequestError` (a :class:`ValueError`): a well-formed
+  request that the vehicle cannot meet, refused before any solving, with the
+  physical reason.
+- :class:`SimulationError` (a :class:`RuntimeError`): a simulation stopped
+  before its final time; it carries the time and the part computed before.
+- :class:`CompilationError` (a :class:`RuntimeError`): no C compiler, or the
+  generated code did not build or load.
+
+:class:`CompilerWarning` says that the interpreted code is used instead of
+compiled code.
 """
 
 from __future__ import annotations
@@ -11,8 +23,10 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = [
+    "CompilationError",
     "CompilerWarning",
     "EulerSingularityError",
+    "InfeasibleRequestError",
     "InputError",
     "NonFiniteStateError",
     "SimulationError",
@@ -25,7 +39,41 @@ class UvCasadiError(Exception):
 
 
 class InputError(UvCasadiError, ValueError):
-    """An argument, a parameter or a file's content is not what was expected."""
+    """An argument, a parameter or a file's content is not what was expected.
+
+    Parameters
+    ----------
+    argument : str
+        The name of the Python argument (``"dt"``, ``"x0"``), or of the
+        parameter-file key (``"[rigid_body].mass"``), that is wrong.
+    detail : str
+        What was expected and what came, phrased to follow the name:
+        ``"must be a positive number (s), got -1"``.
+
+    The message is ``f"{argument} {detail}"``; ``argument`` and ``detail``
+    stay available as attributes.
+    """
+
+    def __init__(self, argument: str, detail: str | None = None) -> None:
+        message = f"{argument} {detail}"
+        if detail is None:  # TRANSITIONAL: a whole message; removed once every caller names
+            message = argument
+            head, _, detail = argument.partition(" ")
+            argument = head.rstrip(":")
+        super().__init__(message)
+        self.argument = argument
+        self.detail = detail
+
+    def __reduce__(self) -> tuple[Any, ...]:  # picklable across processes
+        return (type(self), (self.argument, self.detail))
+
+
+class InfeasibleRequestError(UvCasadiError, ValueError):
+    """A request the vehicle cannot meet, refused before solving; ``reason`` says why."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(reason)
+        self.reason = reason
 
 
 class SimulationError(UvCasadiError, RuntimeError):
@@ -56,5 +104,9 @@ class EulerSingularityError(SimulationError):
     """Euler-angle kinematics (eq. 6) reached the pitch singularity theta = +-90 deg."""
 
 
+class CompilationError(UvCasadiError, RuntimeError):
+    """No working C compiler, or the generated code did not build or load."""
+
+
 class CompilerWarning(UserWarning):
-    """No C compiler could build the integrator; the interpreted one is used."""
+    """No C compiler could build the code; the interpreted CasADi function is used."""

@@ -14,13 +14,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .files import atomic_path
-from .kinematics import rotation_matrices
+from .model.kinematics import rotation_matrices
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from .results import Trajectory
+    from .simulation.results import Trajectory
 
 __all__ = ["plot_comparison", "plot_plan", "plot_trajectory", "rotation_matrices", "save_figure"]
 

@@ -1,0 +1,273 @@
+"""Exact linearisation and linear analysis with python-control.
+
+:func:`linearize` differentiates the model's CasADi right-hand side (exact
+Jacobians, no finite differences) and returns a named
+:class:`control.StateSpace`.  The linear model is always the 12-state Euler
+form [eta; nu] (plus the actual thrusts when a thruster lag is on): a
+quaternion model is reduced by linearising the Euler-angle twin of the same
+model (same parameters and terms), whose state is a minimal coordinate
+chart of the same dynamics away from theta = +-90 deg.
+
+The analysis functions name what they find in words: the motions (surge,
+sway, heave, roll, pitch, yaw) whose states a mode, an uncontrollable or an
+unobservable subspace lives in.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import control
+import numpy as np
+
+from ..errors import InputError
+from ..model.vehicle import VehicleModel, build_model
+
+__all__ = [
+    "MOTIONS",
+    "Mode",
+    "SubspaceReport",
+    "controllability",
+    "euler_twin",
+    "linearize",
+    "modes",
+    "observability",
+    "oscillation",
+]
+
+MOTIONS: dict[str, str] = {
+    "x": "surge", "u": "surge", "y": "sway", "v": "sway", "z": "heave", "w": "heave",
+    "phi": "roll", "p": "roll", "theta": "pitch", "q": "pitch", "psi": "yaw", "r": "yaw",
+}  # fmt: skip
+"""The motion each state belongs to."""
+
+RANK_TOL = 1e-9
+
+
+def euler_twin(model: VehicleModel) -> VehicleModel:
+    """The Euler-angle model of the same parameters and terms (cached on the model)."""
+    if model.kinematics == "euler":
+        return model
+    twin = model._cache.get("euler_twin")
+    if twin is None:
+        twin = build_model(model.params, terms=list(model.terms), kinematics="euler")
+        model._cache["euler_twin"] = twin
+    return twin
+
+
+def _jacobians(model: VehicleModel) -> ca.Function:
+    fn = model._cache.get("jacobians")
+    if fn is None:
+        x = ca.SX.sym("state", model.n_states)
+        f = ca.SX.sym("thrust", model.n_thrusters)
+        rhs = model.dynamics(x, f)
+        fn = ca.Function(
+            "jacobians",
+            [x, f],
+            [ca.jacobian(rhs, x), ca.jacobian(rhs, f)],
+            ["state", "thrust"],
+            ["A", "B"],
+        )
+        model._cache["jacobians"] = fn
+    return fn
+
+
+def linearize(
+    model: VehicleModel,
+    state: Any = None,
+    thrust: Any = None,
+    *,
+    name: str | None = None,
+) -> control.StateSpace:
+    """Exact linearisation x_dot = A x + B f at an operating point.
+
+    Parameters
+    ----------
+    model : VehicleModel
+        Euler or quaternion (reduced to its Euler twin, see the module).
+    state : array (12,) or (n_states,), optional
+        The operating point [eta; nu] (m, rad, m/s, rad/s), plus the actual
+        thrusts when a lag is on (default: equal to ``thrust``).  Default:
+        at rest at the origin.
+    thrust : array (n_thrusters,), optional
+        Thrust (N) at the operating point; default zero.
+    name : str, optional
+        Name of the system.
+
+    Returns
+    -------
+    control.StateSpace
+        States x..r (and f1_actual.. with a lag), inputs f1..f4, outputs
+        equal to the states (C = I, D = 0).
+
+    Raises
+    ------
+    InputError
+        On an operating point of the wrong size or with non-finite values,
+        or at the Euler singularity |theta| = 90 deg.
+    """
+    if not isinstance(model, VehicleModel):
+        raise InputError(f"model must be a VehicleModel, got {type(model).__name__}")
+    lin = euler_twin(model)
+    n, m = lin.n_states, lin.n_thrusters
+    f0 = np.zeros(m) if thrust is None else np.asarray(thrust, dtype=float).reshape(-1)
+    if f0.size != m or not np.all(np.isfinite(f0)):
+        raise InputError(f"thrust must be {m} finite values (N), got {thrust!r}")
+    x0 = np.zeros(n)
+    if state is not None:
+        s = np.asarray(state, dtype=float).reshape(-1)
+        if s.size not in (12, n) or not np.all(np.isfinite(s)):
+            raise InputError(f"state must be 12 (or {n}) finite values [eta; nu], got {state!r}")
+        x0[: s.size] = s
+        if s.size == 12 and n > 12:
+            x0[12:] = f0  # actual thrusts at their steady value
+    elif n > 12:
+        x0[12:] = f0
+    if abs(math.cos(x0[4])) < 1e-6:
+        raise InputError("state: theta = +-90 deg is the Euler-angle singularity; no linear model")
+    a, b = (np.asarray(v) for v in _jacobians(lin)(x0, f0))
+    names = list(lin.state_names)
+    return control.ss(
+        a, b, np.eye(n), np.zeros((n, m)),
+        states=names, inputs=[f"f{i + 1}" for i in range(m)], outputs=names,
+        name=name or f"{lin.name} linearised",
+    )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One eigenvalue of A and what moves in it."""
+
+    eigenvalue: complex
+    natural_frequency: float  # rad/s, |lambda|
+    damping_ratio: float  # -Re(lambda) / |lambda| (1 for lambda = 0 by convention: nan)
+    motions: tuple[str, ...]  # dominant motions, largest first
+
+    @property
+    def stable(self) -> bool:
+        return self.eigenvalue.real < 0
+
+
+def _state_names(sys: control.StateSpace) -> list[str]:
+    return [str(s) for s in sys.state_labels]
+
+
+def _motions_of(weights: np.ndarray, names: Sequence[str], share: float = 0.2) -> tuple[str, ...]:
+    """Motions holding at least ``share`` of the weight, largest first."""
+    total: dict[str, float] = {}
+    for wgt, name in zip(weights, names, strict=True):
+        key = MOTIONS.get(name, name)
+        total[key] = total.get(key, 0.0) + float(wgt)
+    s = sum(total.values()) or 1.0
+    ranked = sorted(total.items(), key=lambda kv: -kv[1])
+    return tuple(k for k, v in ranked if v / s >= share)
+
+
+def modes(sys: control.StateSpace) -> list[Mode]:
+    """Eigenvalues of A with natural frequency, damping ratio and the motions involved."""
+    a = np.asarray(sys.A)
+    vals, vecs = np.linalg.eig(a)
+    names = _state_names(sys)
+    out = []
+    for lam, vec in zip(vals, vecs.T, strict=True):
+        mag = abs(lam)
+        zeta = -lam.real / mag if mag > 1e-12 else math.nan
+        out.append(
+            Mode(complex(lam), float(mag), float(zeta), _motions_of(np.abs(vec) ** 2, names))
+        )
+    out.sort(key=lambda md: (md.eigenvalue.real, md.eigenvalue.imag))
+    return out
+
+
+def oscillation(sys: control.StateSpace, motion: str) -> tuple[float, float]:
+    """(natural frequency rad/s, damping ratio) of the oscillatory mode of a motion.
+
+    Raises
+    ------
+    InputError
+        When no complex mode is dominated by that motion.
+    """
+    best = None
+    for md in modes(sys):
+        if md.eigenvalue.imag > 1e-9 and md.motions and md.motions[0] == motion:
+            best = md
+    if best is None:
+        raise InputError(f"motion: no oscillatory {motion} mode in this linear model")
+    return best.natural_frequency, best.damping_ratio
+
+
+@dataclass(frozen=True)
+class SubspaceReport:
+    """Rank of a controllability or observability test and what it leaves out."""
+
+    rank: int
+    n_states: int
+    missing_states: tuple[str, ...]  # states mostly outside the subspace
+    missing_motions: tuple[str, ...]  # their motions, in words
+
+    @property
+    def full(self) -> bool:
+        return self.rank == self.n_states
+
+
+def _krylov_basis(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Orthonormal basis of span[B, AB, A^2 B, ...] (the controllable subspace)."""
+    n = a.shape[0]
+    scale = max(1.0, float(np.linalg.norm(a)), float(np.linalg.norm(b)))
+
+    def orth(m: np.ndarray) -> np.ndarray:
+        if m.size == 0:
+            return np.zeros((n, 0))
+        u, s, _ = np.linalg.svd(m, full_matrices=False)
+        return u[:, s > RANK_TOL * scale * max(1.0, s.max() if s.size else 1.0)]
+
+    basis = orth(b)
+    for _ in range(n):
+        grown = orth(np.hstack([basis, a @ basis]))
+        if grown.shape[1] == basis.shape[1]:
+            break
+        basis = grown
+    return basis
+
+
+def _report(basis: np.ndarray, names: Sequence[str]) -> SubspaceReport:
+    n = len(names)
+    proj = basis @ basis.T if basis.size else np.zeros((n, n))
+    outside = 1.0 - np.clip(np.diag(proj), 0.0, 1.0)
+    missing = tuple(nm for nm, o in zip(names, outside, strict=True) if o > 0.5)
+    motions = tuple(dict.fromkeys(MOTIONS.get(nm, nm) for nm in missing))
+    return SubspaceReport(int(basis.shape[1]), n, missing, motions)
+
+
+def controllability(sys: control.StateSpace) -> SubspaceReport:
+    """Rank of the controllability matrix [B, AB, ...] and the uncontrollable states.
+
+    The rank comes from an orthonormal Krylov (staircase) basis rather than
+    the raw Kalman matrix, whose columns span many orders of magnitude.
+    """
+    return _report(_krylov_basis(np.asarray(sys.A), np.asarray(sys.B)), _state_names(sys))
+
+
+def observability(sys: control.StateSpace, sensors: Sequence[str]) -> SubspaceReport:
+    """Observability from measuring some states (e.g. depth z, attitude, body velocities).
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        From :func:`linearize`.
+    sensors : sequence of str
+        State names measured, e.g. ``["z", "phi", "theta", "psi", "u", "v", "w"]``.
+    """
+    names = _state_names(sys)
+    unknown = [s for s in sensors if s not in names]
+    if unknown or not sensors:
+        raise InputError(f"sensors must be state names ({', '.join(names)}), got {list(sensors)}")
+    c = np.zeros((len(sensors), len(names)))
+    for i, s in enumerate(sensors):
+        c[i, names.index(s)] = 1.0
+    # observable subspace = controllable subspace of the dual (A^T, C^T)
+    return _report(_krylov_basis(np.asarray(sys.A).T, c.T), names)

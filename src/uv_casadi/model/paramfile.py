@@ -1,0 +1,276 @@
+"""Vehicle parameter files (TOML): write the complete file, read one back.
+
+``uv-casadi params`` prints :func:`params_to_toml` of the default vehicle;
+``--params FILE`` and :func:`load_params` read such a file.  Keys left out
+take the paper's defaults; an unknown table or key, a wrong type or a
+non-physical value is an :class:`~uv_casadi.errors.InputError` that names the
+key, e.g. ``[rigid_body].mass``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+from .params import ThrusterLayout, VehicleParams
+
+__all__ = ["load_params", "params_from_toml", "params_to_toml"]
+
+
+@dataclass(frozen=True)
+class _Key:
+    table: str
+    key: str
+    field: str
+    kind: str  # "float", "int", "vec3", "vec6", "bounds", "buoyancy", "estimate6", "cb"
+    comment: str
+
+
+SCHEMA: tuple[_Key, ...] = (
+    _Key("rigid_body", "mass", "mass", "float", "kg, eq. 21"),
+    _Key("rigid_body", "Ixx", "Ixx", "float", "kg m^2, about the CG, eq. 21"),
+    _Key("rigid_body", "Iyy", "Iyy", "float", "kg m^2, eq. 21"),
+    _Key("rigid_body", "Izz", "Izz", "float", "kg m^2, eq. 21"),
+    _Key("rigid_body", "r_g", "r_g", "vec3", "m, centre of gravity in the body frame"),
+    _Key("geometry", "length", "length", "float", "m, hull length l, eq. 21"),
+    _Key("geometry", "hull_radius", "hull_radius", "float",
+         "m, hull radius (reproduces the inertias; ERRATA.md point 7)"),
+    _Key("geometry", "r1", "r1", "float", "m, printed by the paper, undefined, unused"),
+    _Key("geometry", "r2", "r2", "float", "m, printed by the paper, undefined, unused"),
+    _Key("hydrostatics", "g", "g", "float", "m/s^2"),
+    _Key("hydrostatics", "rho", "rho", "float", "kg/m^3, sea water"),
+    _Key("hydrostatics", "buoyancy", "buoyancy", "buoyancy",
+         'N, or "neutral" for B = W = m g'),
+    _Key("hydrostatics", "h_cb", "h_cb", "float", "m, centre of buoyancy above the CG, eq. 11"),
+    _Key("hydrostatics", "r_b", "r_b", "cb", "m, centre of buoyancy; default (0, 0, -h_cb)"),
+    _Key("thrusters", "d", "d", "float", "m, half-spacing, eq. 15"),
+    _Key("thrusters", "h_thruster", "h_thruster", "float", "m, vertical offset, eq. 15"),
+    _Key("thrusters", "thrust_min", "thrust_min", "bounds", "N per thruster (-inf: no bound)"),
+    _Key("thrusters", "thrust_max", "thrust_max", "bounds", "N per thruster (inf: no bound)"),
+    _Key("thrusters", "time_constant", "thruster_time_constant", "float",
+         "s, first-order lag of the actual thrust; 0 = none"),
+    _Key("hydrodynamics", "added_mass", "added_mass", "estimate6",
+         'kg, kg, kg, kg m^2 x3: diag of M_A, or "spheroid" (Lamb k-factors)'),
+    _Key("hydrodynamics", "cd_axial", "cd_axial", "float", "-, axial drag on pi r^2"),
+    _Key("hydrodynamics", "cd_crossflow", "cd_crossflow", "float",
+         "-, cross-flow drag of the section (Hoerner)"),
+    _Key("hydrodynamics", "damping_linear", "damping_linear", "estimate6",
+         'N s/m x3, N m s/rad x3, or "default" (zero; roll at 10 % of critical)'),
+    _Key("hydrodynamics", "strip_points", "strip_points", "int",
+         "Gauss points per half hull, cross-flow integral"),
+    _Key("hydrodynamics", "cl_body", "cl_body", "float", "-, body lift on d^2 (Hoerner); 0 = off"),
+    _Key("hydrodynamics", "x_body_lift", "x_body_lift", "xlift",
+         "m from the CG, body-lift centre of pressure; default -0.15 L"),
+    _Key("environment", "current", "current", "vec3", "m/s, constant current, NED"),
+)  # fmt: skip
+TABLES = ("rigid_body", "geometry", "hydrostatics", "thrusters", "hydrodynamics", "environment")
+_BY_NAME = {(k.table, k.key): k for k in SCHEMA}
+_ESTIMATE_WORD = {"added_mass": "spheroid", "damping_linear": "default"}
+
+
+def _fmt(value: float) -> str:
+    if math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    return repr(float(value))
+
+
+def _fmt_list(values: Any) -> str:
+    return "[" + ", ".join(_fmt(v) for v in values) + "]"
+
+
+def params_to_toml(params: VehicleParams | None = None) -> str:
+    """The complete TOML parameter file of a vehicle, with units in comments.
+
+    Derived values (neutral buoyancy, the default centre of buoyancy, the
+    added-mass and roll-damping estimates, the paper's thruster positions) are
+    written as words or commented lines with their current numbers, so that
+    editing a dimension keeps them consistent.
+    """
+    p = VehicleParams() if params is None else params
+    lines = [
+        "# uv_casadi vehicle parameters, SI units (kg, m, N, s, rad).",
+        "# Keys left out take the defaults: the seed paper's vehicle (eq. 21, ERRATA.md).",
+    ]
+    for table in TABLES:
+        lines += ["", f"[{table}]"]
+        for k in (k for k in SCHEMA if k.table == table):
+            value = getattr(p, k.field)
+            if k.kind in ("float", "int"):
+                text = str(value) if k.kind == "int" else _fmt(value)
+            elif k.kind == "vec3":
+                text = _fmt_list(value)
+            elif k.kind == "bounds":
+                lo, hi = p.thrust_bounds
+                text = _fmt_list(lo if k.key == "thrust_min" else hi)
+            elif k.kind == "buoyancy":
+                text = '"neutral"' if value is None else _fmt(value)
+                if value is None:
+                    k_comment = f"{k.comment} (now {p.buoyancy_force:.6g} N)"
+                    lines.append(f"{k.key} = {text}  # {k_comment}")
+                    continue
+            elif k.kind == "xlift":
+                if value is None:
+                    lines.append(f"# {k.key} = {_fmt(p.body_lift_position)}  # {k.comment}")
+                    continue
+                text = _fmt(value)
+            elif k.kind == "cb":
+                if value is None:
+                    lines.append(f"# {k.key} = {_fmt_list(p.center_of_buoyancy)}  # {k.comment}")
+                    continue
+                text = _fmt_list(value)
+            elif k.kind == "estimate6":
+                if value is None:
+                    resolved = p.added_mass_diagonal if k.key == "added_mass" else p.linear_damping
+                    lines.append(
+                        f'{k.key} = "{_ESTIMATE_WORD[k.key]}"  # {k.comment}; now '
+                        + ", ".join(f"{v:.6g}" for v in resolved)
+                    )
+                    continue
+                text = _fmt_list(value)
+            else:  # pragma: no cover - schema is closed
+                raise AssertionError(k.kind)
+            lines.append(f"{k.key} = {text}  # {k.comment}")
+        if table == "thrusters":
+            layout = p.thruster_layout
+            prefix = "" if p.thrusters is not None else "# "
+            note = "" if p.thrusters is not None else "  (default: the paper's, from d, h_thruster)"
+            pos = ", ".join(_fmt_list(r) for r in layout.positions)
+            dirs = ", ".join(_fmt_list(e) for e in layout.directions)
+            lines.append(f"{prefix}positions = [{pos}]  # m, f1..f4{note}")
+            lines.append(f"{prefix}directions = [{dirs}]  # unit vectors")
+    return "\n".join(lines) + "\n"
+
+
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"{name} must be a number, got {value!r}")
+    return float(value)
+
+
+def _numbers(name: str, value: Any, n: int | None) -> tuple[float, ...]:
+    if not isinstance(value, list):
+        value = (
+            [value] if isinstance(value, (int, float)) and not isinstance(value, bool) else value
+        )
+    if not isinstance(value, list):
+        raise InputError(f"{name} must be a list of numbers, got {value!r}")
+    out = tuple(_number(f"{name}[{i}]", v) for i, v in enumerate(value))
+    if n is not None and len(out) not in (1, n):
+        raise InputError(f"{name} must have {n} numbers, got {len(out)}")
+    return out
+
+
+def params_from_toml(text: str, source: str = "<string>") -> VehicleParams:
+    """Parse a TOML parameter file's text (see :func:`load_params`)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        msg = str(exc)
+        m = re.search(r"line (\d+)", msg)
+        if m is None and "end of document" in msg:
+            lines = [ln for ln in text.splitlines() if ln.strip()]
+            near = f" ({lines[-1].strip()!r})" if lines else ""
+        elif m is not None:
+            near = f" ({text.splitlines()[int(m.group(1)) - 1].strip()!r})"
+        else:
+            near = ""
+        raise InputError(f"params file {source}: invalid TOML{near}: {msg}") from None
+    kwargs: dict[str, Any] = {}
+    where: dict[str, str] = {}
+    positions = directions = None
+    for table, content in data.items():
+        if table not in TABLES:
+            raise InputError(
+                f"params file {source}: unknown table [{table}]; expected {', '.join(TABLES)}"
+            )
+        if not isinstance(content, Mapping):
+            raise InputError(f"params file {source}: [{table}] must be a table")
+        for key, value in content.items():
+            name = f"[{table}].{key}"
+            if table == "thrusters" and key in ("positions", "directions"):
+                if not isinstance(value, list) or not all(isinstance(r, list) for r in value):
+                    raise InputError(f"params file {source}: {name} must be a list of 3-vectors")
+                rows = tuple(_numbers(f"{name}[{i}]", r, 3) for i, r in enumerate(value))
+                if key == "positions":
+                    positions = rows
+                else:
+                    directions = rows
+                continue
+            spec = _BY_NAME.get((table, key))
+            if spec is None:
+                known = ", ".join(k.key for k in SCHEMA if k.table == table)
+                raise InputError(
+                    f"params file {source}: unknown key {name}; [{table}] takes {known}"
+                )
+            try:
+                kwargs[spec.field] = _convert(spec, name, value)
+            except InputError as exc:
+                raise InputError(f"params file {source}: {exc}") from None
+            where[spec.field] = name
+    if (positions is None) != (directions is None):
+        raise InputError(f"params file {source}: [thrusters].positions and directions go together")
+    if positions is not None and directions is not None:
+        try:
+            kwargs["thrusters"] = ThrusterLayout(positions=positions, directions=directions)  # type: ignore[arg-type]
+        except InputError as exc:
+            raise InputError(f"params file {source}: [thrusters]: {exc}") from None
+    try:
+        return VehicleParams(**kwargs)
+    except InputError as exc:
+        msg = str(exc)
+        for field, name in where.items():
+            msg = msg.replace(f"VehicleParams.{field} ", f"{name} ")
+        raise InputError(f"params file {source}: {msg}") from None
+
+
+def _convert(spec: _Key, name: str, value: Any) -> Any:
+    if spec.kind == "float":
+        return _number(name, value)
+    if spec.kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise InputError(f"{name} must be an integer, got {value!r}")
+        return value
+    if spec.kind == "xlift":
+        return _number(name, value)
+    if spec.kind in ("vec3", "cb"):
+        return _numbers(name, value, 3)
+    if spec.kind == "bounds":
+        return _numbers(name, value, None)
+    if spec.kind == "buoyancy":
+        if value == "neutral":
+            return None
+        return _number(name, value)
+    if spec.kind == "estimate6":
+        if value == _ESTIMATE_WORD[spec.field]:
+            return None
+        if isinstance(value, str):
+            raise InputError(
+                f'{name} must be 6 numbers or "{_ESTIMATE_WORD[spec.field]}", got {value!r}'
+            )
+        return _numbers(name, value, 6)
+    raise AssertionError(spec.kind)  # pragma: no cover
+
+
+def load_params(path: str | os.PathLike[str]) -> VehicleParams:
+    """Read a TOML parameter file (as ``uv-casadi params`` prints) into VehicleParams.
+
+    Raises
+    ------
+    InputError
+        When the file cannot be read or parsed, or holds an unknown table or
+        key, a value of the wrong type or a non-physical value; the message
+        names the key.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"params file {p}: cannot read it ({exc.strerror or exc})") from None
+    return params_from_toml(text, str(p))

@@ -1,0 +1,499 @@
+"""Vehicle parameters: one frozen object, the paper's vehicle by default.
+
+The defaults are the numbers of eq. 21 of the seed paper, read through
+``ERRATA.md`` point 7:
+
+* the stated inertias are taken as given; they are exactly those of a solid
+  cylinder of radius 100 mm and length 1.2 m, which is the hull used for
+  hydrodynamic estimates (``hull_radius``);
+* ``r1`` and ``r2`` (60 mm) are printed by the paper without a definition
+  (perhaps the propellers); they are recorded here and used nowhere;
+* the paper gives no water density: sea water, 1025 kg/m^3;
+* ``h`` plays two roles (the centre of buoyancy above the centre of gravity in
+  eq. 11, the thrusters' vertical offset in eq. 15): two fields with the same
+  default, ``h_cb`` and ``h_thruster``;
+* the weight and buoyancy balance (W = B) by default: the hull displaces more
+  than m / rho, and the paper's ballast makes up the difference.
+
+All values are SI (kg, m, N, s).  Positions are in the body frame of the
+design (x forward, y starboard, z down), with the origin at the centre of
+gravity unless ``r_g`` says otherwise.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from .hydrodynamics import (
+    BODY_LIFT_POSITION_DEFAULT,
+    CD_AXIAL_DEFAULT,
+    CD_CROSSFLOW_DEFAULT,
+    CL_BODY_DEFAULT,
+    ROLL_DAMPING_RATIO_DEFAULT,
+    spheroid_added_mass,
+)
+
+__all__ = ["ThrusterLayout", "VehicleParams", "paper_thruster_layout"]
+
+Vector3 = tuple[float, float, float]
+
+
+def _as_vector3(name: str, value: Any) -> Vector3:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be 3 finite numbers (m), got {value!r}") from None
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} must be 3 finite numbers (m), got {value!r}")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+def _as_vector(name: str, value: Any, n: int, *, signed: bool = False) -> tuple[float, ...]:
+    """n numbers (a single number is repeated); finite and >= 0 unless ``signed``."""
+    what = f"{n} numbers" if signed else f"{n} non-negative numbers"
+    if isinstance(value, bool):
+        raise InputError(f"{name} must be {what}, got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be {what}, got {value!r}") from None
+    if arr.size == 1:
+        arr = np.repeat(arr, n)
+    if arr.size != n:
+        raise InputError(f"{name} must be {what}, got {arr.size}")
+    if np.any(np.isnan(arr)) or (not signed and not np.all(np.isfinite(arr))):
+        raise InputError(f"{name} must be {what}, got {value!r}")
+    if not signed and np.any(arr < 0):
+        raise InputError(f"{name} must be {what}, got {value!r}")
+    return tuple(float(v) for v in arr)
+
+
+@dataclass(frozen=True)
+class ThrusterLayout:
+    """Where the thrusters sit and where they push.
+
+    Thruster ``i`` at position ``r_i`` (m, body frame) pushing along the unit
+    vector ``e_i`` with thrust ``f_i`` (N) produces the generalised force
+    ``[e_i; r_i x e_i] f_i``; these columns form the thrust matrix ``T`` of
+    eqs. 14-15, ``tau = T f``.
+
+    Parameters
+    ----------
+    positions : sequence of 3-vectors
+        Thruster positions ``r_i`` (m), one per thruster.
+    directions : sequence of 3-vectors
+        Unit thrust directions ``e_i``, one per thruster (normalised here;
+        a zero vector is an error).
+    """
+
+    positions: tuple[Vector3, ...]
+    directions: tuple[Vector3, ...]
+
+    def __post_init__(self) -> None:
+        positions = tuple(
+            _as_vector3(f"ThrusterLayout.positions[{i}]", p) for i, p in enumerate(self.positions)
+        )
+        directions = []
+        for i, e in enumerate(self.directions):
+            vec = np.array(_as_vector3(f"ThrusterLayout.directions[{i}]", e))
+            norm = float(np.linalg.norm(vec))
+            if norm < 1e-12:
+                raise InputError(
+                    f"ThrusterLayout.directions[{i}] must be a non-zero vector, got {e!r}"
+                )
+            vec = vec / norm
+            directions.append((float(vec[0]), float(vec[1]), float(vec[2])))
+        if not positions:
+            raise InputError("ThrusterLayout.positions must hold at least one thruster, got none")
+        if len(positions) != len(directions):
+            raise InputError(
+                "ThrusterLayout.directions must have one entry per position "
+                f"({len(positions)}), got {len(directions)}"
+            )
+        object.__setattr__(self, "positions", positions)
+        object.__setattr__(self, "directions", tuple(directions))
+
+    @property
+    def n_thrusters(self) -> int:
+        """Number of thrusters."""
+        return len(self.positions)
+
+    def matrix(self) -> np.ndarray:
+        """Thrust matrix ``T`` (eq. 15), shape (6, n_thrusters).
+
+        Column ``i`` is ``[e_i; r_i x e_i]``: force (N) and moment (N m) per
+        newton of thrust ``f_i``.
+        """
+        cols = []
+        for r, e in zip(self.positions, self.directions, strict=True):
+            force = np.array(e)
+            moment = np.cross(np.array(r), force)
+            cols.append(np.concatenate([force, moment]))
+        return np.column_stack(cols)
+
+
+def paper_thruster_layout(d: float, h: float, x: float = 0.0) -> ThrusterLayout:
+    """The paper's "x" layout of four stern thrusters, all pushing along +x.
+
+    Positions (ERRATA.md point 8), numbering f1..f4 = upper port, upper
+    starboard, lower starboard, lower port::
+
+        f1: (x, -d, -d - h/2)   f2: (x, d, -d - h/2)
+        f3: (x,  d,  d - h/2)   f4: (x, -d, d - h/2)
+
+    Parameters
+    ----------
+    d : float
+        Lateral and vertical half-spacing of the thrusters (m), eq. 15.
+    h : float
+        Vertical offset of the thruster group (m), eq. 15: its centre sits h/2
+        above the centre of gravity.
+    x : float, optional
+        Longitudinal position (m).  Thrust along x makes no moment through x,
+        so this does not enter T; it only places the thrusters in drawings.
+    """
+    positions = (
+        (x, -d, -d - h / 2),
+        (x, d, -d - h / 2),
+        (x, d, d - h / 2),
+        (x, -d, d - h / 2),
+    )
+    directions = ((1.0, 0.0, 0.0),) * 4
+    return ThrusterLayout(positions=positions, directions=directions)
+
+
+_POSITIVE = ("mass", "Ixx", "Iyy", "Izz", "length", "hull_radius", "g", "rho")
+_NON_NEGATIVE = ("r1", "r2", "d", "h_cb", "h_thruster")
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """The vehicle, in SI units; defaults are the seed paper's drone (eq. 21).
+
+    Parameters
+    ----------
+    mass : float
+        Mass m (kg).  Paper eq. 21: 28.6.
+    Ixx, Iyy, Izz : float
+        Principal moments of inertia about the centre of gravity (kg m^2).
+        Paper eq. 21: 0.143, 3.504, 3.504 (those of a solid cylinder of radius
+        0.1 m and length 1.2 m; ERRATA.md point 7).
+    length : float
+        Hull length l (m).  Paper eq. 21: 1.2.
+    hull_radius : float
+        Hull radius (m) for hydrodynamic estimates.  Not printed by the paper;
+        0.1 m is the radius that reproduces its inertias (ERRATA.md point 7).
+    r1, r2 : float
+        Printed by the paper (60 mm each) without a definition; recorded,
+        unused.
+    d : float
+        Thruster half-spacing (m), eq. 15.  Paper: 0.090.
+    h_cb : float
+        Height of the centre of buoyancy above the centre of gravity (m),
+        eq. 11 (z_b = -h).  Paper: 0.015.
+    h_thruster : float
+        Vertical offset of the thruster group (m), eq. 15.  Paper: 0.015.
+    g : float
+        Gravitational acceleration (m/s^2), eq. 8.  9.81.
+    rho : float
+        Water density (kg/m^3), eq. 9.  Not given by the paper: sea water,
+        1025.
+    buoyancy : float or None
+        Buoyancy B (N), eq. 9.  ``None`` (default) means neutral, B = W = m g,
+        as the paper assumes for eq. 11.
+    r_g : 3-vector
+        Centre of gravity in the body frame (m).  Default the origin.
+    r_b : 3-vector or None
+        Centre of buoyancy in the body frame (m).  ``None`` (default) means
+        ``(0, 0, -h_cb)``, as eq. 11.
+    thrusters : ThrusterLayout or None
+        Thruster positions and directions.  ``None`` (default) means the
+        paper's layout built from ``d`` and ``h_thruster``
+        (:func:`paper_thruster_layout`), which gives eq. 15 exactly.
+    thrust_min, thrust_max : float, sequence of float, or None
+        Per-thruster saturation bounds (N); forward and reverse may differ.
+        A single number applies to every thruster.  ``None`` (default): no
+        bound.  Used by the model only when finite.
+    thruster_time_constant : float
+        Time constant (s) of a first-order lag from commanded to actual
+        thrust; 0 (default) means none.  When positive, the actual thrusts
+        are added to the model's state.
+    added_mass : 6 floats or None
+        Diagonal of the added-mass matrix M_A = -diag(X_udot, Y_vdot, Z_wdot,
+        K_pdot, M_qdot, N_rdot) (kg, kg m^2).  ``None`` (default): the prolate
+        spheroid of the hull's length and diameter, Lamb's k-factors
+        (:func:`uv_casadi.hydrodynamics.spheroid_added_mass`).
+    cd_axial : float
+        Axial drag coefficient on the frontal area pi r^2 (-); default 0.3,
+        see :data:`uv_casadi.hydrodynamics.CD_AXIAL_DEFAULT`.
+    cd_crossflow : float
+        Cross-flow drag coefficient of the hull section (-); default 1.1
+        (Hoerner), see :data:`uv_casadi.hydrodynamics.CD_CROSSFLOW_DEFAULT`.
+    damping_linear : 6 floats or None
+        Linear damping coefficients -[X_u, Y_v, Z_w, K_p, M_q, N_r] (N s/m,
+        N m s/rad), added to the quadratic drag.  ``None`` (default): zero
+        but for roll, whose coefficient gives the roll mode a damping ratio of
+        0.1 (:data:`uv_casadi.hydrodynamics.ROLL_DAMPING_RATIO_DEFAULT`).
+    strip_points : int
+        Gauss-Legendre points per half hull for the cross-flow integral
+        (default 8).
+    cl_body : float
+        Body-lift coefficient of the hull on d^2 (-); default 1.2 (Hoerner),
+        see :data:`uv_casadi.hydrodynamics.CL_BODY_DEFAULT`.  0 switches the
+        body lift off.
+    x_body_lift : float or None
+        Centre of pressure of the body lift, x (m) from the CG; ``None``
+        (default): -0.15 L (0.65 L from the nose).
+    current : 3 floats
+        Constant, irrotational ocean current in NED (m/s), north, east, down;
+        acts through the ``current`` term.  Default (0, 0, 0).
+
+    Raises
+    ------
+    InputError
+        On a non-finite value, a non-positive mass, inertia, length, radius,
+        gravity or density, or a negative spacing, naming the field.
+    """
+
+    mass: float = 28.6
+    Ixx: float = 0.143
+    Iyy: float = 3.504
+    Izz: float = 3.504
+    length: float = 1.2
+    hull_radius: float = 0.1
+    r1: float = 0.060
+    r2: float = 0.060
+    d: float = 0.090
+    h_cb: float = 0.015
+    h_thruster: float = 0.015
+    g: float = 9.81
+    rho: float = 1025.0
+    buoyancy: float | None = None
+    r_g: Vector3 = (0.0, 0.0, 0.0)
+    r_b: Vector3 | None = None
+    thrusters: ThrusterLayout | None = field(default=None)
+    thrust_min: float | tuple[float, ...] | None = None
+    thrust_max: float | tuple[float, ...] | None = None
+    thruster_time_constant: float = 0.0
+    added_mass: tuple[float, ...] | None = None
+    cd_axial: float = CD_AXIAL_DEFAULT
+    cd_crossflow: float = CD_CROSSFLOW_DEFAULT
+    damping_linear: tuple[float, ...] | None = None
+    strip_points: int = 8
+    cl_body: float = CL_BODY_DEFAULT
+    x_body_lift: float | None = None
+    current: Vector3 = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        for name in _POSITIVE + _NON_NEGATIVE:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise InputError(f"VehicleParams.{name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise InputError(f"VehicleParams.{name} must be finite, got {value!r}")
+            if name in _POSITIVE and value <= 0:
+                raise InputError(f"VehicleParams.{name} must be positive, got {value!r}")
+            if name in _NON_NEGATIVE and value < 0:
+                raise InputError(f"VehicleParams.{name} must be non-negative, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if self.buoyancy is not None:
+            b = self.buoyancy
+            if isinstance(b, bool) or not isinstance(b, (int, float)) or not math.isfinite(b):
+                raise InputError(f"VehicleParams.buoyancy must be a finite number (N), got {b!r}")
+            if b < 0:
+                raise InputError(f"VehicleParams.buoyancy must be non-negative (N), got {b!r}")
+            object.__setattr__(self, "buoyancy", float(b))
+        object.__setattr__(self, "r_g", _as_vector3("VehicleParams.r_g", self.r_g))
+        if self.r_b is not None:
+            object.__setattr__(self, "r_b", _as_vector3("VehicleParams.r_b", self.r_b))
+        if self.thrusters is not None and not isinstance(self.thrusters, ThrusterLayout):
+            raise InputError(
+                f"VehicleParams.thrusters must be a ThrusterLayout or None, got {self.thrusters!r}"
+            )
+        if self.x_body_lift is not None:
+            xb = self.x_body_lift
+            if isinstance(xb, bool) or not isinstance(xb, (int, float)) or not math.isfinite(xb):
+                raise InputError(
+                    f"VehicleParams.x_body_lift must be a finite number (m), got {xb!r}"
+                )
+            object.__setattr__(self, "x_body_lift", float(xb))
+        for name in ("cd_axial", "cd_crossflow", "cl_body", "thruster_time_constant"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise InputError(f"VehicleParams.{name} must be a number, got {value!r}")
+            if not math.isfinite(value) or value < 0:
+                raise InputError(
+                    f"VehicleParams.{name} must be a non-negative finite number, got {value!r}"
+                )
+            object.__setattr__(self, name, float(value))
+        sp = self.strip_points
+        if isinstance(sp, bool) or not isinstance(sp, int) or sp < 1:
+            raise InputError(f"VehicleParams.strip_points must be a positive integer, got {sp!r}")
+        for name in ("added_mass", "damping_linear"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _as_vector(f"VehicleParams.{name}", value, 6))
+        object.__setattr__(self, "current", _as_vector3("VehicleParams.current", self.current))
+        n_thr = self.thruster_layout.n_thrusters
+        for name in ("thrust_min", "thrust_max"):
+            value = getattr(self, name)
+            if value is not None:
+                vec = _as_vector(f"VehicleParams.{name}", value, n_thr, signed=True)
+                unbounded = -np.inf if name == "thrust_min" else np.inf
+                # no bound at all is None, however it was written
+                object.__setattr__(self, name, None if all(v == unbounded for v in vec) else vec)
+        lo, hi = self.thrust_bounds
+        if np.any(lo > hi):
+            raise InputError(
+                f"VehicleParams.thrust_min must not exceed thrust_max, got {lo.tolist()} "
+                f"and {hi.tolist()}"
+            )
+        # Inertia about the CG must be physical: positive, triangle inequality.
+        i = (self.Ixx, self.Iyy, self.Izz)
+        for k, name in enumerate(("Ixx", "Iyy", "Izz")):
+            if i[k] > i[(k + 1) % 3] + i[(k + 2) % 3] * (1 + 1e-12):
+                raise InputError(
+                    f"VehicleParams.{name} = {i[k]} exceeds the sum of the other two "
+                    "principal inertias: no rigid body has it"
+                )
+
+    # -- derived quantities ---------------------------------------------------
+    @property
+    def weight(self) -> float:
+        """Weight W = m g (N), eq. 8."""
+        return self.mass * self.g
+
+    @property
+    def buoyancy_force(self) -> float:
+        """Buoyancy B (N), eq. 9; equals W when ``buoyancy`` is ``None``."""
+        return self.weight if self.buoyancy is None else float(self.buoyancy)
+
+    @property
+    def center_of_buoyancy(self) -> Vector3:
+        """Centre of buoyancy r_b in the body frame (m); (0, 0, -h_cb) by default."""
+        return (0.0, 0.0, -self.h_cb) if self.r_b is None else self.r_b
+
+    @functools.cached_property
+    def thruster_layout(self) -> ThrusterLayout:
+        """The thruster layout in use (the paper's by default)."""
+        if self.thrusters is not None:
+            return self.thrusters
+        return paper_thruster_layout(self.d, self.h_thruster, x=-self.length / 2)
+
+    @property
+    def n_thrusters(self) -> int:
+        """Number of thrusters (4 for the paper's vehicle)."""
+        return self.thruster_layout.n_thrusters
+
+    def thrust_matrix(self) -> np.ndarray:
+        """Thrust matrix T of eq. 15, shape (6, n_thrusters); see :class:`ThrusterLayout`."""
+        return self.thruster_layout.matrix()
+
+    def inertia_matrix(self) -> np.ndarray:
+        """Inertia tensor about the CG, diag(Ixx, Iyy, Izz) (kg m^2), shape (3, 3)."""
+        return np.diag([self.Ixx, self.Iyy, self.Izz])
+
+    @property
+    def thrust_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-thruster (min, max) thrust (N), +-inf where unbounded."""
+        n = self.thruster_layout.n_thrusters
+        lo = np.full(n, -np.inf) if self.thrust_min is None else np.asarray(self.thrust_min)
+        hi = np.full(n, np.inf) if self.thrust_max is None else np.asarray(self.thrust_max)
+        return lo.astype(float), hi.astype(float)
+
+    @functools.cached_property
+    def added_mass_diagonal(self) -> np.ndarray:
+        """Diagonal of M_A in use (kg, kg m^2): ``added_mass`` or the spheroid estimate."""
+        if self.added_mass is not None:
+            return np.array(self.added_mass)
+        return spheroid_added_mass(self.length, 2 * self.hull_radius, self.rho)
+
+    @property
+    def axial_drag_coefficient(self) -> float:
+        """Quadratic axial drag 1/2 rho C_D pi r^2 (N per (m/s)^2): X = -c |u| u."""
+        return 0.5 * self.rho * self.cd_axial * math.pi * self.hull_radius**2
+
+    @property
+    def body_lift_position(self) -> float:
+        """Centre of pressure of the body lift (m from the CG, negative aft)."""
+        if self.x_body_lift is not None:
+            return self.x_body_lift
+        return BODY_LIFT_POSITION_DEFAULT * self.length
+
+    @functools.cached_property
+    def linear_damping(self) -> np.ndarray:
+        """Linear damping coefficients in use, -[X_u, Y_v, Z_w, K_p, M_q, N_r]."""
+        if self.damping_linear is not None:
+            return np.array(self.damping_linear)
+        # roll: 2 zeta sqrt(W h (Ixx + A44)) for the roll pendulum's damping ratio
+        wh = max(self.weight * self.h_cb, 0.0)
+        k_p = (
+            2
+            * ROLL_DAMPING_RATIO_DEFAULT
+            * math.sqrt(wh * (self.Ixx + self.added_mass_diagonal[3]))
+        )
+        return np.array([0.0, 0.0, 0.0, k_p, 0.0, 0.0])
+
+    def replace(self, **changes: Any) -> VehicleParams:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-data form (JSON-ready), with derived W, B, r_b and the layout resolved."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, ThrusterLayout):
+                value = {
+                    "positions": [list(p) for p in value.positions],
+                    "directions": [list(e) for e in value.directions],
+                }
+            elif isinstance(value, tuple):
+                value = list(value)
+            out[f.name] = value
+        layout = self.thruster_layout
+        out["resolved"] = {
+            "weight": self.weight,
+            "buoyancy": self.buoyancy_force,
+            "r_b": list(self.center_of_buoyancy),
+            "thruster_positions": [list(p) for p in layout.positions],
+            "thruster_directions": [list(e) for e in layout.directions],
+            "added_mass": self.added_mass_diagonal.tolist(),
+            "damping_linear": self.linear_damping.tolist(),
+        }
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> VehicleParams:
+        """Inverse of :meth:`to_dict` (the ``resolved`` block is ignored).
+
+        Raises
+        ------
+        InputError
+            On an unknown key, naming it.
+        """
+        names = {f.name for f in dataclasses.fields(cls)}
+        kwargs: dict[str, Any] = {}
+        for key, value in data.items():
+            if key == "resolved":
+                continue
+            if key not in names:
+                raise InputError(f"unknown vehicle parameter {key!r}")
+            if key == "thrusters" and value is not None:
+                if not isinstance(value, Mapping):
+                    raise InputError(f"thrusters must be a table, got {value!r}")
+                value = ThrusterLayout(
+                    positions=tuple(value["positions"]), directions=tuple(value["directions"])
+                )
+            elif isinstance(value, Sequence) and not isinstance(value, str):
+                value = tuple(value)
+            kwargs[key] = value
+        return cls(**kwargs)

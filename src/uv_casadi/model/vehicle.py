@@ -1,0 +1,489 @@
+"""The continuous-time 6-DOF model, built symbolically in CasADi (SX).
+
+Fossen's vector form (ERRATA.md points 3-6)::
+
+    eta_dot = J(eta) nu                                  (eqs. 4, 19)
+    M nu_dot = T f - sum of the terms switched on        (eqs. 7, 17, 18)
+
+where every term is a generalised force on the left-hand side of
+``M nu_dot + ... + g(eta) = tau``.  With no term the model is the paper's
+ideal vehicle (eq. 18); ``restoring`` adds g(eta) (eqs. 10-11, with Fossen's
+signs); ``added_mass``, ``coriolis``, ``damping`` and ``current`` add the
+"real environment" after Fossen (2021), in the relative-velocity form
+``M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r
++ g(eta) = tau``.  The model is pure: no integrator step, no saturation by Python
+``if``, no I/O.  Integrators, linearisation and optimisation are built on the
+named :class:`casadi.Function` objects it exposes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..errors import InputError
+from .hydrodynamics import hull_strips
+from .kinematics import (
+    euler_rate_matrix,
+    euler_to_quaternion,
+    quaternion_rate_matrix,
+    rotation_from_euler,
+    rotation_from_quaternion,
+    rotation_to_euler,
+    skew,
+)
+from .params import VehicleParams
+
+__all__ = [
+    "EULER_STATE_NAMES",
+    "KINEMATICS",
+    "PRESETS",
+    "TERMS",
+    "VehicleModel",
+    "build_model",
+    "resolve_terms",
+]
+
+EULER_STATE_NAMES: tuple[str, ...] = (
+    "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
+)  # fmt: skip
+QUATERNION_STATE_NAMES: tuple[str, ...] = (
+    "x", "y", "z", "qw", "qx", "qy", "qz", "u", "v", "w", "p", "q", "r",
+)  # fmt: skip
+KINEMATICS: tuple[str, ...] = ("euler", "quaternion")
+
+
+def restoring_vector(params: VehicleParams, rotation: Any) -> Any:
+    """Restoring forces g(eta) (left-hand side), Fossen 2021 eq. 4.6; ERRATA.md point 4.
+
+    ``g = -[f_g + f_b; r_g x f_g + r_b x f_b]`` with the weight
+    ``f_g = R^T [0, 0, W]`` and buoyancy ``f_b = -R^T [0, 0, B]`` in the body
+    frame.  For CG at the origin, CB at (0, 0, -h) and W = B this is eq. 11,
+    ``[0, 0, 0, W h c(theta) s(phi), W h s(theta), 0]``.
+    """
+    p = params
+    down = rotation.T @ ca.DM([0.0, 0.0, 1.0])  # NED z axis in the body frame
+    net = p.weight - p.buoyancy_force  # f_g + f_b = (W - B) down
+    arm = p.weight * np.asarray(p.r_g) - p.buoyancy_force * np.asarray(p.center_of_buoyancy)
+    # r_g x f_g + r_b x f_b = (W r_g - B r_b) x down
+    return -ca.vertcat(net * down, ca.cross(ca.DM(arm), down))
+
+
+def coriolis_matrix(mass: Any, nu: Any) -> Any:
+    """Coriolis-centripetal matrix C(nu) of a symmetric 6x6 mass matrix.
+
+    Fossen 2021, Theorem 3.2 (eq. 3.46)::
+
+        C(nu) = [[0, -S(M11 nu1 + M12 nu2)],
+                 [-S(M11 nu1 + M12 nu2), -S(M21 nu1 + M22 nu2)]]
+
+    skew-symmetric for any symmetric M, so nu^T C(nu) nu = 0.  With M_RB
+    (CG offsets included) it is C_RB; with M_A, C_A (the Munk moment).
+    """
+    m = ca.DM(mass) if not isinstance(mass, (ca.SX, ca.MX, ca.DM)) else mass
+    nu1, nu2 = nu[0:3], nu[3:6]
+    a = m[0:3, 0:3] @ nu1 + m[0:3, 3:6] @ nu2
+    b = m[3:6, 0:3] @ nu1 + m[3:6, 3:6] @ nu2
+    sa, sb = skew(a), skew(b)
+    zero = ca.DM.zeros(3, 3)
+    return ca.vertcat(ca.horzcat(zero, -sa), ca.horzcat(-sa, -sb))
+
+
+LIFT_SMOOTHING = 0.01
+"""Speed (m/s) over which |u| is smoothed in the body lift."""
+
+
+def damping_vector(params: VehicleParams, nu_r: Any) -> Any:
+    """Damping D(nu_r) nu_r (left-hand side), linear plus quadratic.
+
+    * linear: ``damping_linear`` times nu_r, DOF by DOF;
+    * axial drag: 1/2 rho C_D,axial pi r^2 |u_r| u_r;
+    * cross-flow drag of the hull sections, 1/2 rho C_D,c D |v(x)| v(x) and
+      the same in heave, with v(x) = v_r + x r, w(x) = w_r - x q, integrated
+      over x in [-L/2, L/2] by Gauss-Legendre on each half hull, with the yaw
+      moment x Y and pitch moment -x Z it makes
+      (:func:`uv_casadi.hydrodynamics.hull_strips`);
+    * body lift of the hull at an angle of attack, 1/2 rho d^2 c_L |u_r| times
+      the cross-flow velocity at the centre of pressure (v_r + x_s r in sway,
+      w_r - x_s q in heave), acting there, at x_s = x_cp sign(u_r): the centre
+      of pressure moves to the downstream end when the vehicle goes backwards
+      (see :data:`uv_casadi.hydrodynamics.CL_BODY_DEFAULT`).  It only
+      dissipates energy.
+    """
+    p = params
+    u, v, w, pr, q, r = (nu_r[i] for i in range(6))
+    lin = ca.DM(p.linear_damping) * nu_r
+    x_axial = p.axial_drag_coefficient * ca.fabs(u) * u
+    xs, ws = hull_strips(p.length, p.strip_points)
+    coef = 0.5 * p.rho * p.cd_crossflow * 2 * p.hull_radius
+    y_c = z_c = m_c = n_c = 0
+    for x_k, w_k in zip(xs, ws, strict=True):
+        vl = v + x_k * r
+        wl = w - x_k * q
+        dy = coef * w_k * ca.fabs(vl) * vl  # drag force on the strip is -dy
+        dz = coef * w_k * ca.fabs(wl) * wl
+        y_c += dy
+        z_c += dz
+        n_c += x_k * dy
+        m_c -= x_k * dz
+    lift = 0.5 * p.rho * (2 * p.hull_radius) ** 2 * p.cl_body
+    x_cp = p.body_lift_position
+    # the lift opposes the cross-flow at the centre of pressure x_s = x_cp sign(u):
+    # Y = c |u| (v + x_s r), N = x_s Y, and alike in heave, so it only dissipates
+    # (|u| smoothed over 1 cm/s: the body lift then stays twice differentiable at u = 0,
+    # which the optimiser needs when the vehicle turns on the spot)
+    speed = ca.sqrt(u**2 + LIFT_SMOOTHING**2)
+    y_c += lift * (speed * v + x_cp * u * r)
+    n_c += lift * (x_cp * u * v + x_cp**2 * speed * r)
+    z_c += lift * (speed * w - x_cp * u * q)
+    m_c += lift * (-x_cp * u * w + x_cp**2 * speed * q)
+    quad = ca.vertcat(x_axial, y_c, z_c, 0, m_c, n_c)
+    del pr
+    return lin + quad
+
+
+TERMS: dict[str, str] = {
+    "restoring": "weight and buoyancy g(eta), eqs. 10-11 (Fossen's sign, CG/CB offsets, W != B)",
+    "added_mass": "added mass M_A of the hull (prolate spheroid, Lamb's k-factors)",
+    "coriolis": "Coriolis-centripetal C_RB(nu) nu, and C_A(nu_r) nu_r with added mass",
+    "damping": "damping D(nu_r) nu_r: linear, axial and cross-flow drag, hull body lift",
+    "current": "constant irrotational ocean current (params.current, NED), through nu_r",
+}
+"""Model terms by name, each switchable on its own (DESIGN.md, "Model terms")."""
+
+PRESETS: dict[str, tuple[str, ...]] = {
+    "ideal": (),
+    "restoring": ("restoring",),
+    "full": ("restoring", "added_mass", "coriolis", "damping", "current"),
+}
+"""Named combinations of terms (see DESIGN.md, "Model terms")."""
+
+
+def resolve_terms(terms: str | Sequence[str]) -> tuple[str | None, tuple[str, ...]]:
+    """Turn a preset name or a list of term names into (preset, terms).
+
+    Raises
+    ------
+    InputError
+        On an unknown preset or term, naming it and listing the known ones.
+    """
+    if isinstance(terms, str):
+        if terms in PRESETS:
+            return terms, PRESETS[terms]
+        if terms in TERMS:
+            return None, (terms,)
+        raise InputError(
+            f"terms: unknown model {terms!r}; expected a preset ({', '.join(PRESETS)}) "
+            f"or a term ({', '.join(TERMS)})"
+        )
+    names: list[str] = []
+    for name in terms:
+        if not isinstance(name, str) or name not in TERMS:
+            raise InputError(f"terms: unknown term {name!r}; expected some of {', '.join(TERMS)}")
+        if name not in names:
+            names.append(name)
+    ordered = tuple(t for t in TERMS if t in names)  # canonical order
+    preset = next((k for k, v in PRESETS.items() if v == ordered), None)
+    return preset, ordered
+
+
+def _rigid_body_mass(params: VehicleParams) -> np.ndarray:
+    """Rigid-body mass matrix M_RB about the body origin (Fossen 2021 eq. 3.44).
+
+    ``[[m I, -m S(r_g)], [m S(r_g), I_g - m S(r_g)^2]]``; diag(m, m, m, Ixx,
+    Iyy, Izz) for the CG at the origin (ERRATA.md point 6).
+    """
+    m = params.mass
+    s = np.array(ca.DM(skew(ca.DM(params.r_g))))
+    top = np.hstack([m * np.eye(3), -m * s])
+    bottom = np.hstack([m * s, params.inertia_matrix() - m * s @ s])
+    return np.vstack([top, bottom])
+
+
+@dataclass(frozen=True, eq=False)
+class VehicleModel:
+    """The symbolic vehicle: named CasADi functions and what they mean.
+
+    Build it with :func:`build_model`.  The state is the 12-vector
+    ``[eta; nu] = [x, y, z, phi, theta, psi, u, v, w, p, q, r]`` with
+    ``kinematics="euler"`` and the 13-vector
+    ``[x, y, z, qw, qx, qy, qz, u, v, w, p, q, r]`` with
+    ``kinematics="quaternion"``; every public result reports the 12-vector
+    (see :attr:`to_euler_state`).
+
+    Attributes
+    ----------
+    params : VehicleParams
+    preset : str or None
+        The preset the terms form (``"ideal"``, ``"restoring"``), if any.
+    terms : tuple of str
+        The terms switched on, in canonical order.
+    kinematics : {"euler", "quaternion"}
+    state_names : tuple of str
+    dynamics : casadi.Function
+        ``dynamics(state, thrust) -> state_dot``, the right-hand side.
+    thrust_map : casadi.Function
+        ``thrust_map(thrust) -> tau`` (eqs. 14-15), tau = [X, Y, Z, K, M, N]
+        = T thrust, before any saturation or lag.
+    restoring_force : casadi.Function
+        ``restoring_force(state) -> g`` (eq. 10, Fossen's sign), whether or
+        not the term is switched on.
+    actual_thrust : casadi.Function
+        ``actual_thrust(state, thrust) -> actual_thrust``: the thrust acting
+        on the hull, after saturation and (with a lag) from the state.
+    energy : casadi.Function
+        ``energy(state) -> E``: 1/2 nu^T M nu plus, with ``restoring`` on, the
+        potential of weight and buoyancy (J).
+    to_euler_state, from_euler_state : casadi.Function
+        Conversion between the model's state and the 12-vector [eta; nu].
+    project_state : casadi.Function
+        ``project_state(state) -> state`` onto the state manifold
+        (renormalises the quaternion; the identity for Euler angles).
+        Integrators apply it after each step.
+    mass_matrix : numpy.ndarray
+        M = M_RB + M_A (6, 6) used by the model (kg, kg m, kg m^2); M_A is
+        zero unless ``added_mass`` is on.
+    thrust_matrix : numpy.ndarray
+        T (6, n_thrusters), eq. 15.
+    """
+
+    params: VehicleParams
+    preset: str | None
+    terms: tuple[str, ...]
+    kinematics: str
+    state_names: tuple[str, ...]
+    dynamics: ca.Function
+    thrust_map: ca.Function
+    restoring_force: ca.Function
+    actual_thrust: ca.Function
+    energy: ca.Function
+    to_euler_state: ca.Function
+    from_euler_state: ca.Function
+    project_state: ca.Function
+    mass_matrix: np.ndarray
+    thrust_matrix: np.ndarray
+    _cache: dict[Any, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def n_states(self) -> int:
+        """Length of the model's state (12 Euler, 13 quaternion)."""
+        return len(self.state_names)
+
+    @property
+    def n_thrusters(self) -> int:
+        """Number of thrust inputs."""
+        return int(self.thrust_matrix.shape[1])
+
+    @property
+    def name(self) -> str:
+        """Short description, e.g. ``"restoring/quaternion"``."""
+        label = self.preset if self.preset is not None else "+".join(self.terms) or "ideal"
+        return f"{label}/{self.kinematics}"
+
+    def rhs(self, state: Any, thrust: Any) -> np.ndarray:
+        """Evaluate the right-hand side numerically; returns shape (n_states,)."""
+        return np.asarray(self.dynamics(state, thrust)).reshape(-1)
+
+    def euler_state(self, state: Any) -> np.ndarray:
+        """The 12-vector [eta; nu] of a model state; shape (12,)."""
+        return np.asarray(self.to_euler_state(state)).reshape(-1)
+
+    def model_state(self, euler_state: Any) -> np.ndarray:
+        """The model's state of a 12-vector [eta; nu]; shape (n_states,)."""
+        return np.asarray(self.from_euler_state(euler_state)).reshape(-1)
+
+    def params_dict(self) -> dict[str, Any]:
+        """``params.to_dict()``, computed once per model (for sidecars and metadata)."""
+        cached = self._cache.get("params_dict")
+        if cached is None:
+            cached = self._cache["params_dict"] = self.params.to_dict()
+        return dict(cached)
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready description (for sidecar files)."""
+        return {
+            "preset": self.preset,
+            "terms": list(self.terms),
+            "kinematics": self.kinematics,
+            "state_names": list(self.state_names),
+        }
+
+
+def build_model(
+    params: VehicleParams | None = None,
+    terms: str | Sequence[str] = "ideal",
+    kinematics: str = "quaternion",
+) -> VehicleModel:
+    """Build the symbolic model of the vehicle.
+
+    Parameters
+    ----------
+    params : VehicleParams, optional
+        The vehicle; the paper's by default.
+    terms : str or sequence of str, optional
+        A preset (``"ideal"``: eq. 18; ``"restoring"``: eq. 17 without D) or
+        a list of term names from :data:`TERMS`.  Default ``"ideal"``.
+    kinematics : {"quaternion", "euler"}, optional
+        Attitude representation.  ``"euler"`` is the paper's (eqs. 4-6, 12
+        states, singular at theta = +-90 deg); ``"quaternion"`` (default, 13
+        states) has no singularity.
+
+    Returns
+    -------
+    VehicleModel
+
+    Raises
+    ------
+    InputError
+        On an unknown preset, term or kinematics, or a params of the wrong type.
+    """
+    if params is None:
+        params = VehicleParams()
+    if not isinstance(params, VehicleParams):
+        raise InputError(f"params must be a VehicleParams, got {type(params).__name__}")
+    preset, term_names = resolve_terms(terms)
+    if kinematics not in KINEMATICS:
+        raise InputError(f"kinematics must be one of {', '.join(KINEMATICS)}, got {kinematics!r}")
+
+    n_thr = params.n_thrusters
+    t_matrix = params.thrust_matrix()
+    m_rb = _rigid_body_mass(params)
+
+    euler = kinematics == "euler"
+    names = EULER_STATE_NAMES if euler else QUATERNION_STATE_NAMES
+    n_pose = len(names)
+    lag = params.thruster_time_constant > 0
+    if lag:
+        names = names + tuple(f"f{i + 1}_actual" for i in range(n_thr))
+    state = ca.SX.sym("state", len(names))
+    thrust = ca.SX.sym("thrust", n_thr)
+    pos = state[0:3]
+    nu = state[n_pose - 6 : n_pose]
+    v_lin, omega = nu[0:3], nu[3:6]
+
+    if euler:
+        phi, theta, psi = state[3], state[4], state[5]
+        rot = rotation_from_euler(phi, theta, psi)
+        att_dot = euler_rate_matrix(phi, theta) @ omega
+    else:
+        quat = state[3:7]
+        rot = rotation_from_quaternion(quat)
+        att_dot = quaternion_rate_matrix(quat) @ omega
+
+    # thrust: saturation (where bounded) and an optional first-order lag
+    lo, hi = params.thrust_bounds
+    commanded = thrust
+    if np.any(np.isfinite(lo)):
+        commanded = ca.fmax(commanded, ca.DM(np.where(np.isfinite(lo), lo, -1e300)))
+    if np.any(np.isfinite(hi)):
+        commanded = ca.fmin(commanded, ca.DM(np.where(np.isfinite(hi), hi, 1e300)))
+    actual = state[n_pose:] if lag else commanded
+    tau = ca.DM(t_matrix) @ actual
+
+    added = "added_mass" in term_names
+    m_a = np.diag(params.added_mass_diagonal) if added else np.zeros((6, 6))
+    mass = m_rb + m_a
+    mass_inv = np.linalg.inv(mass)
+    if "current" in term_names:
+        v_c = rot.T @ ca.DM(params.current)  # the NED current seen in the body frame
+        nu_c = ca.vertcat(v_c, ca.DM.zeros(3))
+        nu_c_dot = ca.vertcat(-ca.cross(omega, v_c), ca.DM.zeros(3))  # it turns with the hull
+    else:
+        nu_c = ca.SX.zeros(6)
+        nu_c_dot = ca.SX.zeros(6)
+    nu_r = nu - nu_c
+
+    # M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r + g = tau
+    lhs = ca.SX.zeros(6)
+    if "restoring" in term_names:
+        lhs += restoring_vector(params, rot)
+    if "coriolis" in term_names:
+        lhs += coriolis_matrix(m_rb, nu) @ nu
+        if added:
+            lhs += coriolis_matrix(m_a, nu_r) @ nu_r
+    if "damping" in term_names:
+        lhs += damping_vector(params, nu_r)
+    rhs = tau - lhs
+    if added and "current" in term_names:
+        rhs += ca.DM(m_a) @ nu_c_dot
+    nu_dot = ca.DM(mass_inv) @ rhs
+    parts = [rot @ v_lin, att_dot, nu_dot]
+    if lag:
+        parts.append((commanded - actual) / params.thruster_time_constant)
+    state_dot = ca.vertcat(*parts)
+
+    dynamics = ca.Function(
+        "dynamics", [state, thrust], [state_dot], ["state", "thrust"], ["state_dot"]
+    )
+    thrust_map = ca.Function(
+        "thrust_map", [thrust], [ca.DM(t_matrix) @ thrust], ["thrust"], ["tau"]
+    )
+    restoring_force = ca.Function(
+        "restoring_force", [state], [restoring_vector(params, rot)], ["state"], ["g"]
+    )
+    actual_thrust = ca.Function(
+        "actual_thrust", [state, thrust], [actual], ["state", "thrust"], ["actual_thrust"]
+    )
+
+    kinetic = 0.5 * ca.dot(nu, ca.DM(mass) @ nu)  # M = M_RB + M_A
+    potential: ca.SX = ca.SX(0)
+    if "restoring" in term_names:
+        down_of = ca.DM([0.0, 0.0, 1.0]).T
+        z_g = pos[2] + down_of @ rot @ ca.DM(params.r_g)
+        z_b = pos[2] + down_of @ rot @ ca.DM(params.center_of_buoyancy)
+        potential = -params.weight * z_g + params.buoyancy_force * z_b
+    energy = ca.Function("energy", [state], [kinetic + potential], ["state"], ["energy"])
+
+    # conversions to and from the 12-vector [eta; nu]; thruster lag states
+    # start at zero (thrusters at rest) and are dropped on the way out
+    euler_sym = ca.SX.sym("euler_state", 12)
+    extra_zero = ca.DM.zeros(len(names) - n_pose)
+    if euler:
+        angles = state[3:6]
+        att_in = euler_sym[3:6]
+        projected = state
+    else:
+        quat = state[3:7]
+        unit = quat / ca.norm_2(quat)
+        angles = rotation_to_euler(rotation_from_quaternion(unit))
+        att_in = euler_to_quaternion(euler_sym[3], euler_sym[4], euler_sym[5])
+        projected = ca.vertcat(pos, unit, state[7:])
+    to_euler = ca.Function(
+        "to_euler_state", [state], [ca.vertcat(pos, angles, nu)], ["state"], ["euler_state"]
+    )
+    from_euler = ca.Function(
+        "from_euler_state",
+        [euler_sym],
+        [ca.vertcat(euler_sym[0:3], att_in, euler_sym[6:12], extra_zero)],
+        ["euler_state"],
+        ["state"],
+    )
+    project = ca.Function("project_state", [state], [projected], ["state"], ["projected"])
+
+    functions = (dynamics, thrust_map, restoring_force, actual_thrust, energy, to_euler,
+                 from_euler, project)  # fmt: skip
+    for fn in functions:
+        if fn.has_free():
+            raise RuntimeError(f"internal error: casadi Function {fn.name()} has free symbols")
+
+    return VehicleModel(
+        params=params,
+        preset=preset,
+        terms=term_names,
+        kinematics=kinematics,
+        state_names=names,
+        dynamics=dynamics,
+        thrust_map=thrust_map,
+        restoring_force=restoring_force,
+        actual_thrust=actual_thrust,
+        energy=energy,
+        to_euler_state=to_euler,
+        from_euler_state=from_euler,
+        project_state=project,
+        mass_matrix=mass,
+        thrust_matrix=t_matrix,
+    )

@@ -1,0 +1,36 @@
+"""Simulation: integrators (Butcher tableaus), the compiled rollout, :func:`simulate`, results."""
+
+from __future__ import annotations
+
+from .integrators import (
+    EULER,
+    METHODS,
+    MIDPOINT,
+    RK4,
+    ButcherTableau,
+    Rollout,
+    RolloutResult,
+    make_rollout,
+    make_step,
+)
+from .results import STATE_NAMES, Trajectory, wrap_angle
+from .runner import PAPER_CASES, read_thrust_file, simulate, steps_for
+
+__all__ = [
+    "EULER",
+    "METHODS",
+    "MIDPOINT",
+    "PAPER_CASES",
+    "RK4",
+    "STATE_NAMES",
+    "ButcherTableau",
+    "Rollout",
+    "RolloutResult",
+    "Trajectory",
+    "make_rollout",
+    "make_step",
+    "read_thrust_file",
+    "simulate",
+    "steps_for",
+    "wrap_angle",
+]

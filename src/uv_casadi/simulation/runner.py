@@ -1,0 +1,358 @@
+"""Simulate thrust cases: :func:`simulate` -> :class:`~uv_casadi.results.Trajectory`."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..errors import EulerSingularityError, InputError, NonFiniteStateError, SimulationError
+from ..model.vehicle import VehicleModel
+from .integrators import ButcherTableau, make_rollout
+from .results import Trajectory
+
+__all__ = ["EULER_COS_THETA_MIN", "PAPER_CASES", "read_thrust_file", "simulate", "steps_for"]
+
+EULER_COS_THETA_MIN = 1e-2
+"""Euler kinematics are refused where |cos(theta)| falls below this (|theta| > 89.43 deg)."""
+
+PAPER_CASES: dict[str, tuple[float, float, float, float]] = {
+    "case1": (14.0, 14.0, 22.0, 22.0),
+    "case2": (14.0, 21.0, 33.0, 22.0),
+    "case3": (20.0, 20.0, 10.0, 10.0),
+}
+"""The thrust cases [f1, f2, f3, f4] (N) of the paper's section 6.2 (figures 5-7)."""
+
+ThrustFunction = Callable[[float, np.ndarray], Any]
+
+
+def _positive_finite(name: str, value: Any, unit: str) -> float:
+    if isinstance(value, bool):
+        raise InputError(f"{name} must be a positive number ({unit}), got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a positive number ({unit}), got {value!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise InputError(f"{name} must be a positive finite number ({unit}), got {value!r}")
+    return v
+
+
+def steps_for(t_final: float, dt: float, *, name: str = "t_final") -> int:
+    """Number of steps of ``dt`` in ``t_final``; an error unless it is whole.
+
+    Raises
+    ------
+    InputError
+        When ``t_final / dt`` is not an integer (within 1e-9 relative).
+    """
+    n = round(t_final / dt)
+    if n < 1 or abs(n * dt - t_final) > 1e-9 * max(1.0, abs(t_final)):
+        raise InputError(f"{name} must be a whole number of steps dt = {dt:g} s, got {t_final:g} s")
+    return int(n)
+
+
+def _initial_state(x0: Any) -> np.ndarray:
+    if x0 is None:
+        return np.zeros(12)
+    try:
+        arr = np.asarray(x0, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"x0 must be 12 numbers [eta; nu], got {x0!r}") from None
+    if arr.size != 12:
+        raise InputError(
+            f"x0 must have 12 values [x,y,z,phi,theta,psi,u,v,w,p,q,r], got {arr.size}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise InputError("x0 must be finite, got a NaN or infinite value")
+    return arr
+
+
+def _thrust_array(thrust: Any, n_thr: int) -> np.ndarray:
+    try:
+        arr = np.asarray(thrust, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(
+            f"thrust must be {n_thr} numbers, an (N, {n_thr}) array or a function, got {thrust!r}"
+        ) from None
+    if arr.ndim == 1 and arr.size != n_thr:
+        raise InputError(f"thrust must have {n_thr} values [f1..f{n_thr}] (N), got {arr.size}")
+    if arr.ndim == 2 and arr.shape[1] != n_thr:
+        raise InputError(f"thrust profile must have {n_thr} columns, got shape {arr.shape}")
+    if arr.ndim not in (1, 2) or arr.size == 0:
+        raise InputError(
+            f"thrust must be {n_thr} numbers or an (N, {n_thr}) array, got {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise InputError("thrust must be finite, got a NaN or infinite value")
+    return arr
+
+
+def simulate(
+    model: VehicleModel,
+    thrust: Any,
+    t_final: float | None = None,
+    dt: float = 0.01,
+    x0: Any = None,
+    *,
+    method: str | ButcherTableau = "rk4",
+    compiled: bool | None = None,
+) -> Trajectory:
+    """Simulate the vehicle under a thrust case with a fixed-step integrator.
+
+    Parameters
+    ----------
+    model : VehicleModel
+        From :func:`uv_casadi.build_model`.
+    thrust : array (n_thrusters,), array (N, n_thrusters) or callable
+        Thrust [f1, f2, f3, f4] (N): constant; a profile whose row k is held
+        over step k (zero-order hold, N rows drive N steps); or a function
+        ``thrust(t, state)`` of the time (s) and the 12-vector [eta; nu],
+        evaluated at each grid time and held over the step (a feedback law).
+    t_final : float, optional
+        Duration (s), a whole number of steps.  Default 20 s, or N dt for a
+        profile (a different value is an error).
+    dt : float, optional
+        Step (s).  Default 0.01.
+    x0 : array (12,), optional
+        Initial [eta; nu] = [x, y, z, phi, theta, psi, u, v, w, p, q, r]
+        (m, rad, m/s, rad/s).  Default: at rest at the origin, level.
+    method : str or ButcherTableau, optional
+        ``"rk4"`` (default, eq. 22), ``"midpoint"``, ``"euler"``.
+    compiled : bool or None, optional
+        Use the compiled C rollout (``None``: where a compiler works).
+
+    Returns
+    -------
+    Trajectory
+        N + 1 rows from t = 0, in Euler angles whatever the model integrates.
+
+    Raises
+    ------
+    InputError
+        On bad arguments, naming them.
+    NonFiniteStateError
+        When the state goes NaN or infinite; ``.time`` says when and
+        ``.trajectory`` holds the part computed before.
+    EulerSingularityError
+        With ``kinematics="euler"``, when |theta| comes within 0.57 deg of
+        90 deg (|cos theta| < :data:`EULER_COS_THETA_MIN`) or a step crosses
+        it, where eq. 6 is singular: the Euler form is refused there, not
+        trusted.  Use the
+        quaternion model (the default of :func:`build_model`).
+    """
+    if not isinstance(model, VehicleModel):
+        raise InputError(
+            f"model must be a VehicleModel (build_model()), got {type(model).__name__}"
+        )
+    dt = _positive_finite("dt", dt, "s")
+    x0_euler = _initial_state(x0)
+    n_thr = model.n_thrusters
+    feedback: ThrustFunction | None = None
+    profile: np.ndarray | None = None
+    if callable(thrust):
+        feedback = thrust
+        t_final = 20.0 if t_final is None else _positive_finite("t_final", t_final, "s")
+        n = steps_for(t_final, dt)
+    else:
+        arr = _thrust_array(thrust, n_thr)
+        if arr.ndim == 1:
+            t_final = 20.0 if t_final is None else _positive_finite("t_final", t_final, "s")
+            n = steps_for(t_final, dt)
+            profile = np.tile(arr, (n, 1))
+        else:
+            n = arr.shape[0]
+            if t_final is not None:
+                t_final = _positive_finite("t_final", t_final, "s")
+                if steps_for(t_final, dt) != n:
+                    raise InputError(
+                        f"t_final = {t_final:g} s is {steps_for(t_final, dt)} steps of dt, "
+                        f"but the thrust profile has {n} rows"
+                    )
+            profile = arr
+    euler = model.kinematics == "euler"
+    if euler and abs(math.cos(x0_euler[4])) < EULER_COS_THETA_MIN:
+        raise EulerSingularityError(
+            "x0: theta is at the Euler-angle singularity (+-90 deg); use kinematics='quaternion'",
+            time=0.0,
+            step=0,
+        )
+
+    rollout = make_rollout(model, method, compiled)
+    state0 = model.model_state(x0_euler)
+    wall0 = time.perf_counter()
+    if feedback is None:
+        assert profile is not None
+        result = rollout.run(state0, profile, dt)
+        states, outs, n_done = result.states, result.euler_states, result.n_done
+        applied = profile
+    else:
+        states = np.empty((n + 1, model.n_states))
+        outs = np.empty((n + 1, 12))
+        applied = np.empty((n, n_thr))
+        states[0] = state0
+        outs[0] = model.euler_state(state0)
+        n_done = n
+        for k in range(n):
+            fk = np.asarray(feedback(k * dt, outs[k].copy()), dtype=float).reshape(-1)
+            if fk.size != n_thr or not np.all(np.isfinite(fk)):
+                raise InputError(
+                    f"thrust function must return {n_thr} finite values, got {fk!r} "
+                    f"at t = {k * dt:g} s"
+                )
+            applied[k] = fk
+            res = rollout.run(states[k], fk[None, :], dt)
+            if not res.finished:
+                n_done = k
+                break
+            states[k + 1] = res.states[1]
+            outs[k + 1] = res.euler_states[1]
+        states, outs = states[: n_done + 1], outs[: n_done + 1]
+    wall = time.perf_counter() - wall0
+
+    t = np.arange(n_done + 1) * dt
+    thrust_rows = np.vstack([applied[:n_done], applied[max(n_done - 1, 0)][None, :]])
+    meta = {
+        "model": model.describe(),
+        "integrator": {
+            "method": rollout.tableau.name,
+            "dt": dt,
+            "steps": n_done,
+            "compiled": rollout.is_compiled,
+            "wall_time_s": wall,
+        },
+        "params": model.params_dict(),
+    }
+
+    failure: SimulationError | None = None
+    if euler:
+        # refuse near the singularity, and wherever a step jumped across it
+        # (cos(theta) changes sign: theta passed +-90 deg between grid points)
+        cos_theta = np.cos(states[:, 4])
+        near = np.abs(cos_theta) < EULER_COS_THETA_MIN
+        near[1:] |= np.sign(cos_theta[1:]) != np.sign(cos_theta[:-1])
+        bad = np.nonzero(near)[0]
+        if bad.size:
+            k = int(bad[0])
+            failure = EulerSingularityError(
+                "Euler-angle kinematics (eq. 6) are singular at theta = +-90 deg: "
+                f"|theta| reached {math.degrees(abs(states[k, 4])):.2f} deg at t = {k * dt:.4g} s; "
+                "use kinematics='quaternion'",
+                time=k * dt,
+                step=k,
+            )
+            n_done = k - 1
+    if failure is None and n_done < n:
+        failure = NonFiniteStateError(
+            f"the state became non-finite at t = {(n_done + 1) * dt:.4g} s "
+            f"(step {n_done + 1} of {n}); the last finite state is at t = {n_done * dt:.4g} s",
+            time=(n_done + 1) * dt,
+            step=n_done + 1,
+        )
+    if failure is not None:
+        keep = max(n_done, 0) + 1
+        partial = Trajectory(t=t[:keep], state=outs[:keep], thrust=thrust_rows[:keep], meta=meta)
+        failure.trajectory = partial
+        raise failure
+    return Trajectory(
+        t=t, state=outs, thrust=thrust_rows, extra=_actual_thrust(model, states, thrust_rows),
+        meta=meta,
+    )  # fmt: skip
+
+
+def _actual_thrust(
+    model: VehicleModel, states: np.ndarray, thrust: np.ndarray
+) -> dict[str, np.ndarray]:
+    """Columns f1_actual.. when saturation or a lag make them differ from f1.."""
+    lo, hi = model.params.thrust_bounds
+    lag = model.params.thruster_time_constant > 0
+    if not lag and not (np.any(np.isfinite(lo)) or np.any(np.isfinite(hi))):
+        return {}
+    n = states.shape[0]
+    fn = model.actual_thrust.map(n)
+    actual = np.asarray(fn(states.T, thrust[:n].T)).T
+    return {f"f{i + 1}_actual": actual[:, i] for i in range(actual.shape[1])}
+
+
+def read_thrust_file(
+    path: Any, dt: float | None = None
+) -> tuple[np.ndarray, float, np.ndarray | None]:
+    """Read a thrust profile from a CSV with columns ``t, f1..f4`` (more allowed).
+
+    Each row's thrust is held until the next row's t (zero-order hold); the
+    run ends at the last t, so the last row's thrust is not applied (a
+    trajectory CSV repeats it there).  A plan's or a simulation's output CSV
+    re-simulates as it is.
+
+    Parameters
+    ----------
+    path : path-like
+    dt : float, optional
+        Integration step (s); must divide every interval of the file.
+        Default: the file's own step (its smallest interval).
+
+    Returns
+    -------
+    profile : array (N, n_thrusters)
+        One row per integration step.
+    dt : float
+        The step used (s).
+    x0 : array (12,) or None
+        The first row's [eta; nu] when the file has all the state columns.
+
+    Raises
+    ------
+    InputError
+        On missing columns, fewer than two rows, t not starting at 0, t not
+        strictly increasing, non-finite values, or a dt that does not divide
+        the intervals; messages start with ``--thrust-file``.
+    """
+    from ..files import read_csv_table
+    from .results import STATE_NAMES
+
+    what = "--thrust-file"
+    cols = read_csv_table(path, what=what)
+    missing = [c for c in ("t", "f1", "f2", "f3", "f4") if c not in cols]
+    if missing:
+        raise InputError(f"{what}: {path} is missing columns {', '.join(missing)}")
+    n_thr = 4
+    while f"f{n_thr + 1}" in cols:
+        n_thr += 1
+    t = cols["t"]
+    thrust = np.column_stack([cols[f"f{i + 1}"] for i in range(n_thr)])
+    if t.size < 2:
+        raise InputError(f"{what}: {path} needs at least two rows (the run ends at the last t)")
+    if not np.all(np.isfinite(t)) or not np.all(np.isfinite(thrust)):
+        raise InputError(f"{what}: {path} holds a NaN or infinite t or thrust")
+    if abs(t[0]) > 1e-12:
+        raise InputError(f"{what}: {path} must start at t = 0, got t = {t[0]:g}")
+    steps = np.diff(t)
+    if not np.all(steps > 0):
+        k = int(np.argmax(steps <= 0))
+        raise InputError(
+            f"{what}: {path} column t must be strictly increasing (row {k + 2}: "
+            f"t = {t[k + 1]:g} after {t[k]:g})"
+        )
+    if dt is None:
+        # the file's own step, recovered from the whole span (t = k dt written
+        # to 17 digits: differences of neighbours carry rounding)
+        total = int(np.round(steps / steps.min()).sum())
+        step = float((t[-1] - t[0]) / total)
+    else:
+        step = _positive_finite("--dt", dt, "s")
+    counts = np.round(steps / step)
+    if np.any(np.abs(counts * step - steps) > 1e-9 * np.maximum(1.0, steps)) or np.any(counts < 1):
+        raise InputError(
+            f"--dt = {step:g} s must divide every interval of {path} "
+            f"(intervals from {steps.min():g} to {steps.max():g} s)"
+        )
+    profile = np.repeat(thrust[:-1], counts.astype(int), axis=0)
+    x0 = None
+    if all(c in cols for c in STATE_NAMES):
+        x0 = np.array([cols[c][0] for c in STATE_NAMES])
+        if not np.all(np.isfinite(x0)):
+            raise InputError(f"{what}: {path} first row holds a non-finite state")
+    return profile, step, x0

@@ -1,0 +1,64 @@
+"""LQR autopilot in closed loop on the nonlinear model; linear against nonlinear."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from uv_casadi import InputError, VehicleParams, build_model, simulate
+from uv_casadi.analysis import depth_heading_manoeuvre, design_autopilot, linearize, trim_cruise
+
+DEPTH_TOL = 0.05  # m
+HEADING_TOL = np.radians(0.5)
+SETTLE = 30.0  # s
+
+
+@pytest.fixture(scope="module")
+def limited_full():  # type: ignore[no-untyped-def]
+    return build_model(VehicleParams(thrust_min=-40.0, thrust_max=40.0), terms="full")
+
+
+def test_depth_and_heading_change(limited_full) -> None:  # type: ignore[no-untyped-def]
+    pilot, traj = depth_heading_manoeuvre(limited_full, 1.0, depth_change=2.0,
+                                          heading_change=np.radians(30), t_final=40.0)  # fmt: skip
+    assert np.all(np.real(pilot.closed_loop_poles) < 0)
+    after = traj.t >= SETTLE
+    assert np.max(np.abs(traj["z"][after] - 2.0)) < DEPTH_TOL
+    assert np.max(np.abs(traj["psi"][after] - np.radians(30))) < HEADING_TOL
+    assert np.max(np.abs(traj["u"][after] - 1.0)) < 0.01
+    assert np.max(np.abs(traj["phi"])) < np.radians(5)  # roll stays small (damped, not steered)
+    assert traj.thrust.min() >= -40.0 and traj.thrust.max() <= 40.0
+    assert traj.meta["integrator"]["steps"] == 4000
+
+
+def test_linear_model_agrees_to_first_order() -> None:
+    """A thrust step eps from trim: |nonlinear - linear| = O(eps^2)."""
+    model = build_model(terms="full")
+    trim = trim_cruise(model, 1.0)
+    sys = linearize(model, trim.state, trim.thrust)
+    a, b = np.asarray(sys.A), np.asarray(sys.B)
+    step = np.array([1.0, -0.5, 0.3, 0.8])
+    t_end = 1.0
+    n = a.shape[0]
+    # exact zero-order-hold response of the linear model
+    big = expm(np.block([[a, b], [np.zeros((4, n + 4))]]) * t_end)
+    errors = []
+    for eps in (0.2, 0.1, 0.05):
+        lin = big[:n, n:] @ (eps * step)
+        traj = simulate(model, trim.thrust + eps * step, t_final=t_end, dt=0.001, x0=trim.state)
+        nonlin = traj.state[-1] - trim.state
+        nonlin[0] -= trim.state[6] * t_end  # the trim itself moves on at U
+        errors.append(np.max(np.abs(nonlin - lin)))
+        assert np.max(np.abs(nonlin - lin)) < 0.05 * np.max(np.abs(lin))
+    ratios = np.array(errors[:-1]) / np.array(errors[1:])
+    np.testing.assert_allclose(ratios, 4.0, rtol=0.1)  # second order in eps
+
+
+def test_design_refuses_impossible_cruise() -> None:
+    with pytest.raises(InputError, match="cannot cruise"):
+        design_autopilot(build_model(VehicleParams(buoyancy=275.0), terms="restoring"), 1.0)
+    with pytest.raises(InputError, match="speed"):
+        design_autopilot(build_model(terms="full"), 0.0)
+    with pytest.raises(InputError, match="weights"):
+        design_autopilot(build_model(terms="full"), 1.0, weights={"x": 1.0})

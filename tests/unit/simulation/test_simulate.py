@@ -1,0 +1,265 @@
+"""simulate(): physics against closed forms and independent solutions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.special import ellipk
+
+from uv_casadi import (
+    EulerSingularityError,
+    InputError,
+    NonFiniteStateError,
+    VehicleParams,
+    build_model,
+    simulate,
+)
+from uv_casadi.model.kinematics import rotation_matrices
+from uv_casadi.simulation import PAPER_CASES, Rollout
+
+ENERGY_DRIFT = 1e-6  # relative, RK4 dt = 0.01 over 10 s
+CLOSED_FORM = 1e-8  # quaternion RK4 against the closed-form loop, dt = 0.01, 6 s
+PERIOD_RTOL = 1e-6
+
+
+def rx(a: float) -> np.ndarray:
+    return np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
+
+
+def closed_form_loop(params: VehicleParams, thrust: tuple, phi0: float, t: np.ndarray) -> tuple:
+    """Ideal model, pure pitch moment, from rest with roll phi0.
+
+    nu_dot is constant: u = a t, q = alpha t, so theta(t) = alpha t^2 / 2 about
+    the body y axis, R(t) = Rx(phi0) Ry(theta(t)), and the path is a circle of
+    radius a / alpha: p(t) = Rx(phi0) (rho sin theta, 0, -rho (1 - cos theta)).
+    """
+    tau = params.thrust_matrix() @ np.array(thrust)
+    a, alpha = tau[0] / params.mass, tau[4] / params.Iyy
+    theta = alpha * t**2 / 2
+    c, s = np.cos(theta), np.sin(theta)
+    ry = np.zeros((t.size, 3, 3))
+    ry[:, 0, 0], ry[:, 0, 2], ry[:, 1, 1], ry[:, 2, 0], ry[:, 2, 2] = c, s, 1, -s, c
+    rho = a / alpha
+    pos = (rx(phi0) @ np.stack([rho * s, 0 * s, -rho * (1 - c)])).T
+    return rx(phi0) @ ry, pos, alpha
+
+
+@pytest.mark.parametrize("case", ["case1", "case3"])
+def test_pitch_cases_pass_the_vertical_within_4s(
+    models: dict, params: VehicleParams, case: str
+) -> None:
+    thrust = PAPER_CASES[case]
+    tau = params.thrust_matrix() @ np.array(thrust)
+    assert np.allclose(tau[[1, 2, 3, 5]], 0.0, atol=1e-12)  # a pure pitch moment (and surge)
+    traj = simulate(models[("ideal", "quaternion")], thrust, t_final=4.0)
+    theta = traj["theta"]
+    k = int(np.argmax(np.abs(theta)))
+    assert np.degrees(abs(theta[k])) > 89.0 and traj.t[k] < 4.0
+    # just past the vertical the zyx angles flip: roll and yaw 180 deg, pitch back
+    after = k + 5
+    assert np.degrees(abs(traj["phi"][after])) == pytest.approx(180.0, abs=1e-6)
+    assert np.degrees(abs(traj["psi"][after])) == pytest.approx(180.0, abs=1e-6)
+    assert abs(traj["theta"][after]) < abs(theta[k])
+
+
+@pytest.mark.parametrize("case", ["case1", "case3"])
+@pytest.mark.parametrize("roll_deg", [0.0, 0.05, 3.0])
+def test_quaternion_loop_matches_closed_form(
+    models: dict, params: VehicleParams, case: str, roll_deg: float
+) -> None:
+    thrust = PAPER_CASES[case]
+    phi0 = np.radians(roll_deg)
+    x0 = np.zeros(12)
+    x0[3] = phi0
+    traj = simulate(models[("ideal", "quaternion")], thrust, t_final=6.0, dt=0.01, x0=x0)
+    rot, pos, alpha = closed_form_loop(params, thrust, phi0, traj.t)
+    assert abs(alpha) * 6.0**2 / 2 > np.pi  # the run goes past theta = +-90 deg
+    np.testing.assert_allclose(rotation_matrices(traj.state[:, 3:6]), rot, rtol=0, atol=CLOSED_FORM)
+    np.testing.assert_allclose(traj.position, pos, rtol=0, atol=20 * CLOSED_FORM)
+
+
+def test_quaternion_loop_with_yaw_rate_matches_independent_solution(
+    models: dict, params: VehicleParams
+) -> None:
+    """Case 3 with an initial yaw rate: against scipy DOP853 on the rotation matrix."""
+    thrust = np.array(PAPER_CASES["case3"])
+    r0 = np.radians(10.0)
+    x0 = np.zeros(12)
+    x0[11] = r0
+    traj = simulate(models[("ideal", "quaternion")], thrust, t_final=5.0, dt=0.01, x0=x0)
+    tau = params.thrust_matrix() @ thrust
+    a, alpha = tau[0] / params.mass, tau[4] / params.Iyy
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        rot = y[3:].reshape(3, 3)
+        w = np.array([0.0, alpha * t, r0])
+        sk = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+        return np.concatenate([rot @ np.array([a * t, 0, 0]), (rot @ sk).ravel()])
+
+    sol = solve_ivp(rhs, (0, 5.0), np.concatenate([np.zeros(3), np.eye(3).ravel()]),
+                    method="DOP853", t_eval=traj.t, rtol=1e-12, atol=1e-12)  # fmt: skip
+    assert np.max(np.abs(traj["theta"])) > np.radians(80)
+    np.testing.assert_allclose(
+        rotation_matrices(traj.state[:, 3:6]), sol.y[3:].T.reshape(-1, 3, 3), rtol=0, atol=1e-8
+    )
+    np.testing.assert_allclose(traj.position, sol.y[:3].T, rtol=0, atol=1e-7)
+
+
+def test_euler_form_is_refused_at_the_singularity(models: dict, params: VehicleParams) -> None:
+    x0 = np.zeros(12)
+    x0[3] = np.radians(0.05)
+    with pytest.raises(EulerSingularityError, match="quaternion") as info:
+        simulate(models[("ideal", "euler")], PAPER_CASES["case1"], t_final=6.0, x0=x0)
+    _, _, alpha = closed_form_loop(params, PAPER_CASES["case1"], 0.0, np.zeros(1))
+    assert info.value.time == pytest.approx(np.sqrt(np.pi / alpha), abs=0.05)
+    partial = info.value.trajectory
+    assert partial is not None and partial.t[-1] < info.value.time
+    assert np.all(np.abs(partial["theta"]) < np.radians(89.5))
+
+
+def test_euler_form_breaks_down_where_it_is_refused(models: dict, params: VehicleParams) -> None:
+    """Why the refusal: unguarded, eq. 6 through the vertical with a slight roll is wrong,
+    and halving the step does not mend it; the quaternion form is right to 1e-10."""
+    phi0 = np.radians(0.05)
+    x0 = np.zeros(12)
+    x0[3] = phi0
+    errors = {}
+    for kin in ("euler", "quaternion"):
+        model = models[("ideal", kin)]
+        for dt in (0.01, 0.005):
+            n = round(6.0 / dt)
+            res = Rollout(model, compiled=True).run(
+                model.model_state(x0), np.tile(PAPER_CASES["case1"], (n, 1)), dt
+            )
+            rot, _, _ = closed_form_loop(params, PAPER_CASES["case1"], phi0, np.arange(n + 1) * dt)
+            errors[kin, dt] = np.max(np.abs(rotation_matrices(res.euler_states[:, 3:6]) - rot))
+    assert errors["euler", 0.01] > 1e-3 and errors["euler", 0.005] > 1e-3
+    assert errors["euler", 0.005] > errors["euler", 0.01] / 4  # no convergence
+    assert errors["quaternion", 0.01] < 1e-9
+
+
+def test_euler_and_quaternion_agree_away_from_the_singularity(models: dict) -> None:
+    x0 = np.array([0, 0, 0, 0.1, 0.05, 0.2, 0.3, 0, 0, 0.1, 0, 0])
+    a = simulate(models[("restoring", "euler")], PAPER_CASES["case2"], 10.0, 0.005, x0)
+    b = simulate(models[("restoring", "quaternion")], PAPER_CASES["case2"], 10.0, 0.005, x0)
+    assert np.max(np.abs(a["theta"])) < np.radians(60)
+    np.testing.assert_allclose(
+        rotation_matrices(a.state[:, 3:6]), rotation_matrices(b.state[:, 3:6]), rtol=0, atol=1e-7
+    )
+    np.testing.assert_allclose(a.position, b.position, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(a.nu, b.nu, rtol=0, atol=1e-7)
+
+
+@pytest.mark.parametrize("phi0_deg", [2.0, 20.0])
+def test_roll_period(models: dict, params: VehicleParams, phi0_deg: float) -> None:
+    """Released from rest, roll swings with the pendulum period of I_xx and W h."""
+    phi0 = np.radians(phi0_deg)
+    x0 = np.zeros(12)
+    x0[3] = phi0
+    traj = simulate(models[("restoring", "euler")], np.zeros(4), t_final=8.0, dt=0.001, x0=x0)
+    phi, t = traj["phi"], traj.t
+    up = np.nonzero((phi[:-1] < 0) & (phi[1:] >= 0))[0]
+    crossings = t[up] - phi[up] * (t[up + 1] - t[up]) / (phi[up + 1] - phi[up])
+    periods = np.diff(crossings)
+    wh = params.weight * params.h_cb
+    small = 2 * np.pi * np.sqrt(params.Ixx / wh)
+    exact = 4 * np.sqrt(params.Ixx / wh) * ellipk(np.sin(phi0 / 2) ** 2)
+    assert len(periods) >= 5
+    np.testing.assert_allclose(periods, exact, rtol=PERIOD_RTOL)
+    assert small == pytest.approx(1.1583, abs=1e-4)
+    assert exact / small - 1 == pytest.approx(phi0**2 / 16, rel=0.05)  # amplitude correction
+    assert np.all(traj["theta"] == 0) and np.all(traj["psi"] == 0)  # roll alone
+
+
+@pytest.mark.parametrize("kinematics", ["euler", "quaternion"])
+def test_energy_is_conserved(models: dict, kinematics: str) -> None:
+    model = models[("restoring", kinematics)]
+    energy_model = models[("restoring", "euler")]
+    x0 = np.array([0, 0, 0, np.radians(10), np.radians(-5), 0, 0.5, -0.2, 0.1, 0.3, -0.2, 0.4])
+    traj = simulate(model, np.zeros(4), t_final=10.0, dt=0.01, x0=x0)
+    energy = np.array([float(energy_model.energy(x)) for x in traj.state])
+    assert np.ptp(energy) / abs(energy[0]) < ENERGY_DRIFT
+    # and the closed form for a pure roll: 1/2 Ixx p^2 + W h (1 - cos phi cos theta)
+    p = model.params
+    e_formula = (0.5 * traj.nu @ model.mass_matrix * traj.nu).sum(axis=1) + p.weight * p.h_cb * (
+        1 - np.cos(traj["phi"]) * np.cos(traj["theta"])
+    )
+    np.testing.assert_allclose(e_formula - e_formula[0], energy - energy[0], rtol=0, atol=1e-12)
+
+
+def test_thrust_forms_agree(models: dict) -> None:
+    model = models[("restoring", "quaternion")]
+    f = np.array(PAPER_CASES["case2"])
+    const = simulate(model, f, t_final=2.0)
+    profile = simulate(model, np.tile(f, (200, 1)))
+    func = simulate(model, lambda t, x: f, t_final=2.0)
+    for other in (profile, func):
+        np.testing.assert_array_equal(other.state, const.state)
+        np.testing.assert_array_equal(other.thrust, const.thrust)
+    assert len(const) == 201 and const.t[-1] == pytest.approx(2.0)
+
+
+def test_zero_order_hold_and_last_row(models: dict) -> None:
+    model = models[("ideal", "euler")]
+    prof = np.zeros((3, 4))
+    prof[1] = [10, 10, 10, 10]
+    traj = simulate(model, prof, dt=0.5)
+    assert len(traj) == 4
+    np.testing.assert_array_equal(traj.thrust[:, 0], [0, 10, 0, 0])
+    np.testing.assert_allclose(traj["u"], [0, 0, 40 / 28.6 * 0.5, 40 / 28.6 * 0.5], rtol=1e-14)
+
+
+def test_feedback_thrust_sees_the_state(models: dict) -> None:
+    """A surge speed controller: u settles at its set-point in the drag-free model."""
+    model = models[("restoring", "quaternion")]
+    thrust_level = np.array([1.0, 1.0, 0.0, 0.0])
+    thrust_level[2:] = 0.0975 / 0.0825
+
+    def law(t: float, x: np.ndarray) -> np.ndarray:
+        return 20.0 * (1.0 - x[6]) * thrust_level
+
+    traj = simulate(model, law, t_final=10.0, dt=0.01)
+    assert traj["u"][-1] == pytest.approx(1.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_non_finite_state_says_when(models: dict, compiled: bool) -> None:
+    with pytest.raises(NonFiniteStateError, match=r"t = 0\.01 s") as info:
+        simulate(models[("ideal", "quaternion")], [1e308] * 4, t_final=1.0, compiled=compiled)
+    assert info.value.step == 1 and info.value.time == pytest.approx(0.01)
+    assert len(info.value.trajectory) == 1
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"thrust": [1, 2, 3]}, "4 values"),
+        ({"thrust": [1, 2, 3, 4, 5]}, "4 values"),
+        ({"thrust": [1, 2, np.nan, 4]}, "finite"),
+        ({"thrust": "abc"}, "thrust"),
+        ({"thrust": np.zeros((5, 3))}, "4 columns"),
+        ({"thrust": [0] * 4, "dt": 0.0}, "dt"),
+        ({"thrust": [0] * 4, "dt": -0.1}, "dt"),
+        ({"thrust": [0] * 4, "t_final": -1.0}, "t_final"),
+        ({"thrust": [0] * 4, "t_final": 0.015}, "whole number"),
+        ({"thrust": [0] * 4, "x0": np.zeros(11)}, "x0"),
+        ({"thrust": [0] * 4, "x0": [np.nan] * 12}, "x0"),
+        ({"thrust": np.zeros((5, 4)), "t_final": 1.0}, "rows"),
+        ({"thrust": [0] * 4, "method": "rk45"}, "method"),
+    ],
+)
+def test_bad_arguments_name_themselves(models: dict, kwargs: dict, match: str) -> None:
+    with pytest.raises(InputError, match=match):
+        simulate(models[("ideal", "quaternion")], **kwargs)
+
+
+def test_model_must_be_a_model() -> None:
+    with pytest.raises(InputError, match="model"):
+        simulate("ideal", [0, 0, 0, 0])  # type: ignore[arg-type]
+
+
+def test_default_model_builds_with_defaults() -> None:
+    traj = simulate(build_model(), [0, 0, 0, 0], t_final=0.1)
+    assert traj.meta["model"]["kinematics"] == "quaternion"
+    assert traj.meta["integrator"]["method"] == "rk4"
