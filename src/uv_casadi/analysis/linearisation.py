@@ -16,16 +16,17 @@ unobservable subspace lives in.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import casadi as ca
 import control
 import numpy as np
 
 from ..errors import InputError
-from ..model.vehicle import VehicleModel, build_model
+from ..model.kinematics import EULER_COS_THETA_MIN
+from ..model.vehicle import VehicleModel
 
 __all__ = [
     "MOTIONS",
@@ -49,31 +50,13 @@ RANK_TOL = 1e-9
 
 
 def euler_twin(model: VehicleModel) -> VehicleModel:
-    """The Euler-angle model of the same parameters and terms (cached on the model)."""
-    if model.kinematics == "euler":
-        return model
-    twin = model._cache.get("euler_twin")
-    if twin is None:
-        twin = build_model(model.params, terms=list(model.terms), kinematics="euler")
-        model._cache["euler_twin"] = twin
-    return twin
-
-
-def _jacobians(model: VehicleModel) -> ca.Function:
-    fn = model._cache.get("jacobians")
-    if fn is None:
-        x = ca.SX.sym("state", model.n_states)
-        f = ca.SX.sym("thrust", model.n_thrusters)
-        rhs = model.dynamics(x, f)
-        fn = ca.Function(
-            "jacobians",
-            [x, f],
-            [ca.jacobian(rhs, x), ca.jacobian(rhs, f)],
-            ["state", "thrust"],
-            ["A", "B"],
-        )
-        model._cache["jacobians"] = fn
-    return fn
+    """Deprecated: use ``model.with_kinematics("euler")``."""
+    warnings.warn(
+        'euler_twin(model) is deprecated; use model.with_kinematics("euler")',
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    return model.with_kinematics("euler")
 
 
 def linearize(
@@ -112,7 +95,7 @@ def linearize(
     """
     if not isinstance(model, VehicleModel):
         raise InputError(f"model must be a VehicleModel, got {type(model).__name__}")
-    lin = euler_twin(model)
+    lin = model.with_kinematics("euler")
     n, m = lin.n_states, lin.n_thrusters
     f0 = np.zeros(m) if thrust is None else np.asarray(thrust, dtype=float).reshape(-1)
     if f0.size != m or not np.all(np.isfinite(f0)):
@@ -127,9 +110,9 @@ def linearize(
             x0[12:] = f0  # actual thrusts at their steady value
     elif n > 12:
         x0[12:] = f0
-    if abs(math.cos(x0[4])) < 1e-6:
+    if abs(math.cos(x0[4])) < EULER_COS_THETA_MIN:
         raise InputError("state: theta = +-90 deg is the Euler-angle singularity; no linear model")
-    a, b = (np.asarray(v) for v in _jacobians(lin)(x0, f0))
+    a, b = (np.asarray(v) for v in lin.jacobians(x0, f0))
     names = list(lin.state_names)
     return control.ss(
         a, b, np.eye(n), np.zeros((n, m)),

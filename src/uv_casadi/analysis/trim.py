@@ -27,13 +27,12 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..errors import InputError
-from ..model.kinematics import rotation_matrices
+from ..model.kinematics import TRIM_PITCH_LIMIT, rotation_matrices
 from ..model.vehicle import VehicleModel
 
 __all__ = ["TrimResult", "trim_cruise"]
 
 RESIDUAL_TOL = 1e-8  # max |nu_dot| accepted as steady (m/s^2, rad/s^2)
-PITCH_LIMIT = math.radians(80.0)
 
 
 @dataclass(frozen=True)
@@ -122,7 +121,7 @@ def trim_cruise(model: VehicleModel, speed: float, *, heading: float = 0.0) -> T
 
     zero = np.zeros(n_thr)
     heave = lambda th: generalised_force(th, zero)[2]  # noqa: E731
-    lo, hi = -PITCH_LIMIT, PITCH_LIMIT
+    lo, hi = -TRIM_PITCH_LIMIT, TRIM_PITCH_LIMIT
     h0, h_lo, h_hi = heave(0.0), heave(lo), heave(hi)
     scale = max(1.0, params.weight)
     if abs(h0) <= 1e-12 * scale:

@@ -10,12 +10,17 @@ Conventions (Fossen 2021, ch. 2): ``R`` rotates body-frame vectors into NED,
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 __all__ = [
+    "EULER_COS_THETA_MIN",
+    "GUESS_PITCH_LIMIT",
+    "PLAN_PITCH_LIMIT",
+    "TRIM_PITCH_LIMIT",
     "euler_rate_matrix",
     "euler_to_quaternion",
     "quaternion_rate_matrix",
@@ -27,6 +32,25 @@ __all__ = [
 ]
 
 Expr = Any  # casadi SX / MX / DM
+
+# -- the pitch limits, named once -------------------------------------------------
+# Euler angles (eq. 6) are singular at theta = +-90 deg.  Each use keeps its own
+# margin from it, widest where an optimiser or a root finder explores freely.
+
+EULER_COS_THETA_MIN = 1e-2
+"""Euler kinematics are refused where |cos(theta)| falls below this (|theta| >
+89.43 deg): by :func:`~uv_casadi.simulate` (a run stops there) and by
+:func:`~uv_casadi.analysis.linearize` (no linear model there)."""
+
+PLAN_PITCH_LIMIT = math.radians(85.0)
+"""|theta| bound of the planner's Euler-angle transcription (rad); start and target
+beyond it are refused."""
+
+GUESS_PITCH_LIMIT = math.radians(60.0)
+"""The planner's initial guess climbs or dives at no more than this (rad)."""
+
+TRIM_PITCH_LIMIT = math.radians(80.0)
+"""Cruise trim searches the pitch angle within +-this (rad)."""
 
 
 def _expr(v: Any) -> Expr:

@@ -19,13 +19,15 @@ named :class:`casadi.Function` objects it exposes.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from ..errors import InputError
+from ..validation import check_choice
 from .hydrodynamics import hull_strips
 from .kinematics import (
     euler_rate_matrix,
@@ -266,7 +268,6 @@ class VehicleModel:
     project_state: ca.Function
     mass_matrix: np.ndarray
     thrust_matrix: np.ndarray
-    _cache: dict[Any, Any] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def n_states(self) -> int:
@@ -298,10 +299,55 @@ class VehicleModel:
 
     def params_dict(self) -> dict[str, Any]:
         """``params.to_dict()``, computed once per model (for sidecars and metadata)."""
-        cached = self._cache.get("params_dict")
-        if cached is None:
-            cached = self._cache["params_dict"] = self.params.to_dict()
-        return dict(cached)
+        return dict(self._params_dict)
+
+    @cached_property
+    def _params_dict(self) -> dict[str, Any]:
+        return self.params.to_dict()
+
+    def with_kinematics(self, kinematics: str) -> VehicleModel:
+        """The model of the same parameters and terms in the other attitude representation.
+
+        Parameters
+        ----------
+        kinematics : {"euler", "quaternion"}
+
+        Returns
+        -------
+        VehicleModel
+            ``self`` when it already has that kinematics; otherwise its twin,
+            built once and kept by this model (and the twin keeps this model
+            as its own twin), so at most two models exist per vehicle.
+        """
+        check_choice("kinematics", kinematics, KINEMATICS)
+        if kinematics == self.kinematics:
+            return self
+        return self._twin
+
+    @cached_property
+    def _twin(self) -> VehicleModel:
+        other = "quaternion" if self.kinematics == "euler" else "euler"
+        twin = build_model(self.params, terms=list(self.terms), kinematics=other)
+        twin.__dict__["_twin"] = self  # the twin's twin is this model, not a third one
+        return twin
+
+    @cached_property
+    def jacobians(self) -> ca.Function:
+        """``jacobians(state, thrust) -> (A, B)``: the exact Jacobians of :attr:`dynamics`.
+
+        A = d state_dot / d state, shape (n_states, n_states); B = d state_dot
+        / d thrust, shape (n_states, n_thrusters).  Built once per model.
+        """
+        x = ca.SX.sym("state", self.n_states)
+        f = ca.SX.sym("thrust", self.n_thrusters)
+        rhs = self.dynamics(x, f)
+        return ca.Function(
+            "jacobians",
+            [x, f],
+            [ca.jacobian(rhs, x), ca.jacobian(rhs, f)],
+            ["state", "thrust"],
+            ["A", "B"],
+        )
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready description (for sidecar files)."""

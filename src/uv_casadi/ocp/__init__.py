@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from ..errors import InfeasibleRequestError
 from .corrector import CorrectorResult, NewtonCorrector
-from .planner import PITCH_LIMIT, Planner, PlanResult, plan
+from .planner import PITCH_LIMIT, PLANNERS, Planner, PlanResult, plan
 
 __all__ = [
     "PITCH_LIMIT",
+    "PLANNERS",
     "CorrectorResult",
     "InfeasibleRequestError",
     "NewtonCorrector",

@@ -36,19 +36,19 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..analysis.linearisation import euler_twin
+from ..caching import BoundedCache
 from ..errors import CompilationError, CompilerWarning, InfeasibleRequestError, InputError
-from ..model.kinematics import rotation_matrices
+from ..model.kinematics import GUESS_PITCH_LIMIT, PLAN_PITCH_LIMIT, rotation_matrices
 from ..model.vehicle import VehicleModel
 from ..simulation.compiled import compile_nlp
 from ..simulation.integrators import make_step
 from ..simulation.results import Trajectory, wrap_angle
 from .corrector import NewtonCorrector
 
-__all__ = ["PITCH_LIMIT", "InfeasibleRequestError", "PlanResult", "Planner", "plan"]
+__all__ = ["PITCH_LIMIT", "PLANNERS", "InfeasibleRequestError", "PlanResult", "Planner", "plan"]
 
-PITCH_LIMIT = math.radians(85.0)
-"""|theta| bound of the planner's Euler-angle transcription."""
+PITCH_LIMIT = PLAN_PITCH_LIMIT
+"""|theta| bound of the planner's Euler-angle transcription (from the kinematics module)."""
 
 EXPAND_LIMIT = 150_000
 """The NLP is expanded to SX when its RK4 steps total fewer instructions than this."""
@@ -260,7 +260,7 @@ class Planner:
         if not (0 < lo_t < hi_t):
             raise InputError(f"t_bounds must satisfy 0 < min < max, got {t_bounds!r}")
         self.model = model
-        self.lin = euler_twin(model)
+        self.lin = model.with_kinematics("euler")
         n_thr = model.n_thrusters
         self.f_min = _vec("thrust_min", np.broadcast_to(thrust_min, (n_thr,)), n_thr)
         self.f_max = _vec("thrust_max", np.broadcast_to(thrust_max, (n_thr,)), n_thr)
@@ -610,7 +610,7 @@ class Planner:
                 elevation = -elevation
             horizontal = math.hypot(d[0], d[1]) > 1e-9
             psi_mid = psi0 + float(wrap_angle(bearing - psi0)) if horizontal else psi0
-            th_mid = float(np.clip(elevation, -math.radians(60), math.radians(60)))
+            th_mid = float(np.clip(elevation, -GUESS_PITCH_LIMIT, GUESS_PITCH_LIMIT))
         else:
             psi_mid, th_mid = psi0, th0
         psi1 = psi_mid + float(wrap_angle(psi1 - psi_mid))
@@ -972,6 +972,10 @@ class Planner:
         }
 
 
+PLANNERS: BoundedCache[Planner] = BoundedCache(8)
+"""The planners :func:`plan` built, by model and problem structure: at most 8."""
+
+
 def plan(
     model: VehicleModel,
     target: Any,
@@ -985,17 +989,17 @@ def plan(
 ) -> PlanResult:
     """Plan a manoeuvre from ``start`` to ``target``: see :class:`Planner`.
 
-    The planner for a given structure (options, number of obstacles and
-    waypoints) is built once and cached on the model, so asking ten targets
-    in a row pays one build.
+    The planner for a given model and structure (options, number of
+    obstacles and waypoints) is built once and kept in the bounded cache
+    :data:`PLANNERS` (the 8 most recently used), so asking ten targets in a
+    row pays one build.  Hold a :class:`Planner` to keep one for longer.
     """
     obs = np.asarray(obstacles, dtype=float).reshape(-1)
     if obs.size % 4:
         raise InputError(f"obstacles must be (x, y, z, r) each, got {obs.size} values")
-    key = ("planner", len(obs) // 4, tuple(waypoint_times),
+    key = (id(model), len(obs) // 4, tuple(waypoint_times),
            tuple(sorted((k, repr(v)) for k, v in options.items())))  # fmt: skip
-    planner = model._cache.get(key)
-    if planner is None:
-        planner = Planner(model, obstacles=len(obs) // 4, waypoints=waypoint_times, **options)
-        model._cache[key] = planner
+    planner = PLANNERS.get(
+        key, lambda: Planner(model, obstacles=len(obs) // 4, waypoints=waypoint_times, **options)
+    )
     return planner.solve(target, start, obstacles=obs, waypoints=waypoints, warm_start=warm_start)

@@ -17,6 +17,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ..caching import BoundedCache
 from ..errors import CompilationError, CompilerWarning, InputError
 from ..model.vehicle import VehicleModel
 
@@ -25,6 +26,7 @@ __all__ = [
     "METHODS",
     "MIDPOINT",
     "RK4",
+    "ROLLOUTS",
     "ButcherTableau",
     "Rollout",
     "RolloutResult",
@@ -268,15 +270,17 @@ class Rollout:
         )
 
 
+ROLLOUTS: BoundedCache[Rollout] = BoundedCache(16)
+"""The rollouts :func:`make_rollout` built, by (model, method, compiled): at most 16."""
+
+
 def make_rollout(
     model: VehicleModel, method: str | ButcherTableau = "rk4", compiled: bool | None = None
 ) -> Rollout:
-    """The model's :class:`Rollout`, built once per (method, compiled) and cached on the model."""
+    """The model's :class:`Rollout`, kept in the bounded cache :data:`ROLLOUTS`.
+
+    ``Rollout(model, method, compiled)`` builds one that the caller holds.
+    """
     tab = _tableau(method)
     want = (not _compile_disabled()) if compiled is None else bool(compiled)
-    key = ("rollout", tab, want)
-    roll = model._cache.get(key)
-    if roll is None:
-        roll = Rollout(model, tab, compiled=want)
-        model._cache[key] = roll
-    return roll
+    return ROLLOUTS.get((id(model), tab, want), lambda: Rollout(model, tab, compiled=want))

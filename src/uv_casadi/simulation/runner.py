@@ -10,14 +10,13 @@ from typing import Any
 import numpy as np
 
 from ..errors import EulerSingularityError, InputError, NonFiniteStateError, SimulationError
+from ..model.kinematics import EULER_COS_THETA_MIN
 from ..model.vehicle import VehicleModel
 from .integrators import ButcherTableau, make_rollout
 from .results import Trajectory
 
 __all__ = ["EULER_COS_THETA_MIN", "PAPER_CASES", "read_thrust_file", "simulate", "steps_for"]
 
-EULER_COS_THETA_MIN = 1e-2
-"""Euler kinematics are refused where |cos(theta)| falls below this (|theta| > 89.43 deg)."""
 
 PAPER_CASES: dict[str, tuple[float, float, float, float]] = {
     "case1": (14.0, 14.0, 22.0, 22.0),

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from uv_casadi import CompilerWarning, VehicleModel, make_step
-from uv_casadi.simulation import EULER, METHODS, MIDPOINT, RK4, Rollout, make_rollout
+from uv_casadi.simulation import EULER, METHODS, MIDPOINT, RK4, ROLLOUTS, Rollout, make_rollout
 
 AGREE_REL = 1e-12  # compiled vs interpreted
 ROUNDING = 1e-12
@@ -99,10 +99,18 @@ def test_compiled_equals_interpreted(models: dict, kinematics: str) -> None:
         assert np.max(np.abs(xa - xb)) <= AGREE_REL * np.max(np.abs(xb))
 
 
-def test_rollout_is_cached_on_the_model(models: dict) -> None:
+def test_rollouts_are_kept_in_a_bounded_cache(models: dict) -> None:
     model = models[("ideal", "quaternion")]
     assert make_rollout(model, "rk4", True) is make_rollout(model, "rk4", True)
     assert make_rollout(model, "rk4", False) is not make_rollout(model, "rk4", True)
+    assert make_rollout(model, "rk4", True) is not make_rollout(
+        models[("ideal", "euler")], "rk4", True
+    )
+    pairs = [(key, method, c) for key in models for method in METHODS for c in (False, True)]
+    assert len(pairs) > ROLLOUTS.maxsize  # more than it keeps
+    for key, method, c in pairs:
+        make_rollout(models[key], method, c)
+    assert len(ROLLOUTS) == ROLLOUTS.maxsize
 
 
 def test_no_compiler_falls_back_with_a_warning(
