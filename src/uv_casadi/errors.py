@@ -49,23 +49,35 @@ class InputError(UvCasadiError, ValueError):
     detail : str
         What was expected and what came, phrased to follow the name:
         ``"must be a positive number (s), got -1"``.
+    source : str, optional
+        Where the value came from, when it is not a Python argument (``"params
+        file vehicle.toml"``).
 
-    The message is ``f"{argument} {detail}"``; ``argument`` and ``detail``
-    stay available as attributes.
+    The message is ``f"{argument} {detail}"``, preceded by ``f"{source}: "``
+    when there is a source; the three stay available as attributes.
     """
 
-    def __init__(self, argument: str, detail: str | None = None) -> None:
+    def __init__(
+        self, argument: str, detail: str | None = None, *, source: str | None = None
+    ) -> None:
         message = f"{argument} {detail}"
         if detail is None:  # TRANSITIONAL: a whole message; removed once every caller names
             message = argument
             head, _, detail = argument.partition(" ")
             argument = head.rstrip(":")
-        super().__init__(message)
+        super().__init__(f"{source}: {message}" if source else message)
         self.argument = argument
         self.detail = detail
+        self.source = source
 
     def __reduce__(self) -> tuple[Any, ...]:  # picklable across processes
-        return (type(self), (self.argument, self.detail))
+        return (_rebuild_input_error, (type(self), self.argument, self.detail, self.source))
+
+
+def _rebuild_input_error(
+    cls: type[InputError], argument: str, detail: str | None, source: str | None
+) -> InputError:
+    return cls(argument, detail, source=source)
 
 
 class InfeasibleRequestError(UvCasadiError, ValueError):

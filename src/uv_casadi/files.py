@@ -31,7 +31,7 @@ def atomic_path(path: str | os.PathLike[str], suffix: str = "") -> Iterator[Path
     dest = Path(path)
     folder = dest.parent if str(dest.parent) else Path(".")
     if not folder.is_dir():
-        raise InputError(f"cannot write {dest}: folder {folder} does not exist")
+        raise InputError("path", f"{dest}: cannot be written, folder {folder} does not exist")
     fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=suffix or dest.suffix, dir=folder)
     os.close(fd)
     tmp_path = Path(tmp)
@@ -92,14 +92,16 @@ def write_sidecar(path: str | os.PathLike[str], record: dict[str, Any]) -> Path:
     return side
 
 
-def read_csv_table(path: str | os.PathLike[str], *, what: str) -> dict[str, np.ndarray]:
+def read_csv_table(
+    path: str | os.PathLike[str], *, argument: str = "path"
+) -> dict[str, np.ndarray]:
     """Read a numeric CSV with a header row into columns.
 
     Parameters
     ----------
     path : path-like
-    what : str
-        How to name the file in error messages (e.g. ``"--thrust-file"``).
+    argument : str, optional
+        The argument that named the file, for error messages (default ``"path"``).
 
     Raises
     ------
@@ -111,25 +113,27 @@ def read_csv_table(path: str | os.PathLike[str], *, what: str) -> dict[str, np.n
     try:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
-        raise InputError(f"{what}: cannot read {p}: {exc.strerror or exc}") from None
+        raise InputError(argument, f"{p}: cannot read it ({exc.strerror or exc})") from None
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
-        raise InputError(f"{what}: {p} is empty")
+        raise InputError(argument, f"{p}: is empty")
     header = [h.strip() for h in lines[0].split(",")]
     if len(set(header)) != len(header):
-        raise InputError(f"{what}: {p} has duplicate column names in its header")
+        raise InputError(argument, f"{p}: has duplicate column names in its header")
     rows = []
     for i, ln in enumerate(lines[1:], start=2):
         cells = ln.split(",")
         if len(cells) != len(header):
             raise InputError(
-                f"{what}: {p} line {i} has {len(cells)} values, the header has {len(header)}"
+                argument, f"{p}: line {i} has {len(cells)} values, the header has {len(header)}"
             )
         try:
             rows.append([float(c) for c in cells])
         except ValueError:
-            raise InputError(f"{what}: {p} line {i} holds a value that is not a number") from None
+            raise InputError(
+                argument, f"{p}: line {i} holds a value that is not a number"
+            ) from None
     if not rows:
-        raise InputError(f"{what}: {p} has a header but no data rows")
+        raise InputError(argument, f"{p}: has a header but no data rows")
     data = np.array(rows, dtype=float)
     return {name: data[:, j] for j, name in enumerate(header)}

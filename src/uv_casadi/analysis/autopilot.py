@@ -24,8 +24,9 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InfeasibleRequestError, InputError
 from ..model.vehicle import EULER_STATE_NAMES, VehicleModel
+from ..validation import check_instance, check_number, check_vector
 from .linearisation import _krylov_basis, linearize
 from .trim import TrimResult, trim_cruise
 
@@ -114,14 +115,19 @@ def design_autopilot(
     Raises
     ------
     InputError
-        When the vehicle cannot trim at that speed, or the LQR has no
-        stabilising solution on the controllable subspace.
+        On a bad argument, or a speed at which the vehicle cannot trim.
+    InfeasibleRequestError
+        When the LQR has no stabilising solution on the controllable subspace.
     """
-    if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
-        raise InputError(f"speed must be a positive number (m/s), got {speed!r}")
+    check_instance("model", model, VehicleModel, "from build_model()")
+    speed = check_number("speed", speed, unit="m/s", positive=True)
+    thrust_weight = check_number("thrust_weight", thrust_weight, unit="N", positive=True)
+    limits = check_vector("thrust_limits", thrust_limits, 2, unit="N", finite=False)
+    if not limits[0] < limits[1]:
+        raise InputError("thrust_limits", f"must be (min, max) with min < max, got {thrust_limits}")
     trim = trim_cruise(model, speed)
     if not trim.success:
-        raise InputError(f"speed: cannot cruise at {speed:g} m/s: {trim.message}")
+        raise InputError("speed", f"= {speed:g} m/s: the vehicle cannot cruise there ({trim.message})")
     sys = linearize(model, trim.state, trim.thrust)
     names = [str(s) for s in sys.state_labels]
     idx = [names.index(s) for s in REGULATED]
@@ -131,7 +137,9 @@ def design_autopilot(
     w = dict(DEFAULT_WEIGHTS if weights is None else weights)
     unknown = set(w) - set(REGULATED)
     if unknown:
-        raise InputError(f"weights: unknown states {sorted(unknown)}; expected {REGULATED}")
+        raise InputError(
+            "weights", f"must name regulated states {REGULATED}, got {sorted(unknown)}"
+        )
     q_full = np.diag([1 / w[s] ** 2 if s in w else 0.0 for s in REGULATED])
     a_c, b_c = basis.T @ a @ basis, basis.T @ b
     q_c = basis.T @ q_full @ basis
@@ -139,16 +147,18 @@ def design_autopilot(
     r = np.eye(b.shape[1]) / thrust_weight**2
     try:
         gain, _, poles = control.lqr(a_c, b_c, q_c, r)
-    except Exception as exc:  # python-control raises several types from its solvers
-        raise InputError(f"model: no stabilising LQR on the controllable subspace ({exc})") from exc
+    except (ValueError, np.linalg.LinAlgError) as exc:  # the Riccati solvers' failures
+        raise InfeasibleRequestError(
+            f"no stabilising LQR exists on the controllable subspace at {speed:g} m/s ({exc})"
+        ) from exc
     lo_m, hi_m = model.params.thrust_bounds
     return Autopilot(
         trim=trim,
         gain=np.asarray(gain),
         basis=basis,
         regulated=REGULATED,
-        thrust_min=np.maximum(lo_m, thrust_limits[0]),
-        thrust_max=np.minimum(hi_m, thrust_limits[1]),
+        thrust_min=np.maximum(lo_m, limits[0]),
+        thrust_max=np.minimum(hi_m, limits[1]),
         depth=float(trim.state[2]),
         heading=float(trim.state[5]),
         speed=float(speed),

@@ -27,6 +27,7 @@ import numpy as np
 from ..errors import InputError
 from ..model.kinematics import EULER_COS_THETA_MIN
 from ..model.vehicle import VehicleModel
+from ..validation import check_instance, check_vector
 
 __all__ = [
     "MOTIONS",
@@ -93,25 +94,24 @@ def linearize(
         On an operating point of the wrong size or with non-finite values,
         or at the Euler singularity |theta| = 90 deg.
     """
-    if not isinstance(model, VehicleModel):
-        raise InputError(f"model must be a VehicleModel, got {type(model).__name__}")
+    check_instance("model", model, VehicleModel, "from build_model()")
     lin = model.with_kinematics("euler")
     n, m = lin.n_states, lin.n_thrusters
-    f0 = np.zeros(m) if thrust is None else np.asarray(thrust, dtype=float).reshape(-1)
-    if f0.size != m or not np.all(np.isfinite(f0)):
-        raise InputError(f"thrust must be {m} finite values (N), got {thrust!r}")
+    f0 = np.zeros(m) if thrust is None else check_vector("thrust", thrust, m, unit="N")
     x0 = np.zeros(n)
     if state is not None:
-        s = np.asarray(state, dtype=float).reshape(-1)
-        if s.size not in (12, n) or not np.all(np.isfinite(s)):
-            raise InputError(f"state must be 12 (or {n}) finite values [eta; nu], got {state!r}")
+        s = check_vector("state", state, sorted({12, n}), what="[eta; nu] (+ actual thrusts)")
         x0[: s.size] = s
         if s.size == 12 and n > 12:
             x0[12:] = f0  # actual thrusts at their steady value
     elif n > 12:
         x0[12:] = f0
     if abs(math.cos(x0[4])) < EULER_COS_THETA_MIN:
-        raise InputError("state: theta = +-90 deg is the Euler-angle singularity; no linear model")
+        raise InputError(
+            "state",
+            "has theta at the Euler-angle singularity (+-90 deg, |cos theta| < "
+            f"{EULER_COS_THETA_MIN:g}): no linear model there",
+        )
     a, b = (np.asarray(v) for v in lin.jacobians(x0, f0))
     names = list(lin.state_names)
     return control.ss(
@@ -179,7 +179,7 @@ def oscillation(sys: control.StateSpace, motion: str) -> tuple[float, float]:
         if md.eigenvalue.imag > 1e-9 and md.motions and md.motions[0] == motion:
             best = md
     if best is None:
-        raise InputError(f"motion: no oscillatory {motion} mode in this linear model")
+        raise InputError("motion", f"= {motion!r}: no oscillatory mode of it in this linear model")
     return best.natural_frequency, best.damping_ratio
 
 
@@ -248,7 +248,9 @@ def observability(sys: control.StateSpace, sensors: Sequence[str]) -> SubspaceRe
     names = _state_names(sys)
     unknown = [s for s in sensors if s not in names]
     if unknown or not sensors:
-        raise InputError(f"sensors must be state names ({', '.join(names)}), got {list(sensors)}")
+        raise InputError(
+            "sensors", f"must be state names ({', '.join(names)}), got {list(sensors)}"
+        )
     c = np.zeros((len(sensors), len(names)))
     for i, s in enumerate(sensors):
         c[i, names.index(s)] = 1.0

@@ -26,9 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from ..errors import InputError
 from ..model.kinematics import TRIM_PITCH_LIMIT, rotation_matrices
 from ..model.vehicle import VehicleModel
+from ..validation import check_instance, check_number
 
 __all__ = ["TrimResult", "trim_cruise"]
 
@@ -94,14 +94,9 @@ def trim_cruise(model: VehicleModel, speed: float, *, heading: float = 0.0) -> T
         cruise exists (e.g. W != B without damping to make lift), or the
         thrusts found exceed the thruster limits.
     """
-    if not isinstance(model, VehicleModel):
-        raise InputError(f"model must be a VehicleModel, got {type(model).__name__}")
-    try:
-        speed = float(speed)
-    except (TypeError, ValueError):
-        raise InputError(f"speed must be a number (m/s), got {speed!r}") from None
-    if not math.isfinite(speed) or speed < 0:
-        raise InputError(f"speed must be a non-negative finite number (m/s), got {speed!r}")
+    check_instance("model", model, VehicleModel, "from build_model()")
+    speed = check_number("speed", speed, unit="m/s", non_negative=True)
+    heading = check_number("heading", heading, unit="rad")
     params = model.params
     mass = model.mass_matrix
     t_matrix = model.thrust_matrix

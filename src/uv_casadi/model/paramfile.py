@@ -149,8 +149,9 @@ def params_to_toml(params: VehicleParams | None = None) -> str:
 
 
 def _number(name: str, value: Any) -> float:
+    # TOML gives int or float; a bool or a string is a type error, not a number
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"{name} must be a number, got {value!r}")
+        raise InputError(name, f"must be a number, got {value!r}")
     return float(value)
 
 
@@ -160,15 +161,20 @@ def _numbers(name: str, value: Any, n: int | None) -> tuple[float, ...]:
             [value] if isinstance(value, (int, float)) and not isinstance(value, bool) else value
         )
     if not isinstance(value, list):
-        raise InputError(f"{name} must be a list of numbers, got {value!r}")
+        raise InputError(name, f"must be a list of numbers, got {value!r}")
     out = tuple(_number(f"{name}[{i}]", v) for i, v in enumerate(value))
     if n is not None and len(out) not in (1, n):
-        raise InputError(f"{name} must have {n} numbers, got {len(out)}")
+        raise InputError(name, f"must have {n} numbers, got {len(out)}")
     return out
 
 
 def params_from_toml(text: str, source: str = "<string>") -> VehicleParams:
-    """Parse a TOML parameter file's text (see :func:`load_params`)."""
+    """Parse a TOML parameter file's text (see :func:`load_params`).
+
+    ``source`` names the file in messages (:attr:`InputError.source` is
+    ``f"params file {source}"``, :attr:`InputError.argument` the key).
+    """
+    where = f"params file {source}"
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -181,23 +187,26 @@ def params_from_toml(text: str, source: str = "<string>") -> VehicleParams:
             near = f" ({text.splitlines()[int(m.group(1)) - 1].strip()!r})"
         else:
             near = ""
-        raise InputError(f"params file {source}: invalid TOML{near}: {msg}") from None
+        raise InputError("text", f"is not valid TOML{near}: {msg}", source=where) from None
     kwargs: dict[str, Any] = {}
-    where: dict[str, str] = {}
+    key_of: dict[str, str] = {}  # VehicleParams field -> the file's key
     positions = directions = None
     for table, content in data.items():
         if table not in TABLES:
             raise InputError(
-                f"params file {source}: unknown table [{table}]; expected {', '.join(TABLES)}"
+                f"[{table}]", f"is an unknown table; expected {', '.join(TABLES)}", source=where
             )
         if not isinstance(content, Mapping):
-            raise InputError(f"params file {source}: [{table}] must be a table")
+            raise InputError(f"[{table}]", "must be a table", source=where)
         for key, value in content.items():
             name = f"[{table}].{key}"
             if table == "thrusters" and key in ("positions", "directions"):
                 if not isinstance(value, list) or not all(isinstance(r, list) for r in value):
-                    raise InputError(f"params file {source}: {name} must be a list of 3-vectors")
-                rows = tuple(_numbers(f"{name}[{i}]", r, 3) for i, r in enumerate(value))
+                    raise InputError(name, "must be a list of 3-vectors", source=where)
+                try:
+                    rows = tuple(_numbers(f"{name}[{i}]", r, 3) for i, r in enumerate(value))
+                except InputError as exc:
+                    raise InputError(exc.argument, exc.detail, source=where) from None
                 if key == "positions":
                     positions = rows
                 else:
@@ -206,28 +215,27 @@ def params_from_toml(text: str, source: str = "<string>") -> VehicleParams:
             spec = _BY_NAME.get((table, key))
             if spec is None:
                 known = ", ".join(k.key for k in SCHEMA if k.table == table)
-                raise InputError(
-                    f"params file {source}: unknown key {name}; [{table}] takes {known}"
-                )
+                raise InputError(name, f"is an unknown key; [{table}] takes {known}", source=where)
             try:
                 kwargs[spec.field] = _convert(spec, name, value)
             except InputError as exc:
-                raise InputError(f"params file {source}: {exc}") from None
-            where[spec.field] = name
+                raise InputError(exc.argument, exc.detail, source=where) from None
+            key_of[f"VehicleParams.{spec.field}"] = name
     if (positions is None) != (directions is None):
-        raise InputError(f"params file {source}: [thrusters].positions and directions go together")
+        raise InputError(
+            "[thrusters].positions", "and [thrusters].directions go together", source=where
+        )
     if positions is not None and directions is not None:
         try:
             kwargs["thrusters"] = ThrusterLayout(positions=positions, directions=directions)  # type: ignore[arg-type]
         except InputError as exc:
-            raise InputError(f"params file {source}: [thrusters]: {exc}") from None
+            name = exc.argument.replace("ThrusterLayout.", "[thrusters].")
+            raise InputError(name, exc.detail, source=where) from None
     try:
         return VehicleParams(**kwargs)
     except InputError as exc:
-        msg = str(exc)
-        for field, name in where.items():
-            msg = msg.replace(f"VehicleParams.{field} ", f"{name} ")
-        raise InputError(f"params file {source}: {msg}") from None
+        # the field's own error, named by the file's key
+        raise InputError(key_of.get(exc.argument, exc.argument), exc.detail, source=where) from None
 
 
 def _convert(spec: _Key, name: str, value: Any) -> Any:
@@ -235,7 +243,7 @@ def _convert(spec: _Key, name: str, value: Any) -> Any:
         return _number(name, value)
     if spec.kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
-            raise InputError(f"{name} must be an integer, got {value!r}")
+            raise InputError(name, f"must be an integer, got {value!r}")
         return value
     if spec.kind == "xlift":
         return _number(name, value)
@@ -252,7 +260,7 @@ def _convert(spec: _Key, name: str, value: Any) -> Any:
             return None
         if isinstance(value, str):
             raise InputError(
-                f'{name} must be 6 numbers or "{_ESTIMATE_WORD[spec.field]}", got {value!r}'
+                name, f'must be 6 numbers or "{_ESTIMATE_WORD[spec.field]}", got {value!r}'
             )
         return _numbers(name, value, 6)
     raise AssertionError(spec.kind)  # pragma: no cover
@@ -272,5 +280,5 @@ def load_params(path: str | os.PathLike[str]) -> VehicleParams:
     try:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
-        raise InputError(f"params file {p}: cannot read it ({exc.strerror or exc})") from None
+        raise InputError("path", f"{p}: cannot read it ({exc.strerror or exc})") from None
     return params_from_toml(text, str(p))

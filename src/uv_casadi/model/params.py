@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..validation import check_instance, check_integer, check_number, check_vector
 from .hydrodynamics import (
     BODY_LIFT_POSITION_DEFAULT,
     CD_AXIAL_DEFAULT,
@@ -46,33 +47,15 @@ __all__ = ["ThrusterLayout", "VehicleParams", "paper_thruster_layout"]
 Vector3 = tuple[float, float, float]
 
 
-def _as_vector3(name: str, value: Any) -> Vector3:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be 3 finite numbers (m), got {value!r}") from None
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise InputError(f"{name} must be 3 finite numbers (m), got {value!r}")
+def _as_vector3(name: str, value: Any, unit: str = "m") -> Vector3:
+    arr = check_vector(name, value, 3, unit=unit)
     return (float(arr[0]), float(arr[1]), float(arr[2]))
 
 
 def _as_vector(name: str, value: Any, n: int, *, signed: bool = False) -> tuple[float, ...]:
-    """n numbers (a single number is repeated); finite and >= 0 unless ``signed``."""
-    what = f"{n} numbers" if signed else f"{n} non-negative numbers"
-    if isinstance(value, bool):
-        raise InputError(f"{name} must be {what}, got {value!r}")
-    try:
-        arr = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be {what}, got {value!r}") from None
-    if arr.size == 1:
-        arr = np.repeat(arr, n)
-    if arr.size != n:
-        raise InputError(f"{name} must be {what}, got {arr.size}")
-    if np.any(np.isnan(arr)) or (not signed and not np.all(np.isfinite(arr))):
-        raise InputError(f"{name} must be {what}, got {value!r}")
-    if not signed and np.any(arr < 0):
-        raise InputError(f"{name} must be {what}, got {value!r}")
+    """n numbers (a single number is repeated); finite and >= 0 unless ``signed``
+    (then +-inf, no bound, is allowed)."""
+    arr = check_vector(name, value, n, finite=not signed, non_negative=not signed, broadcast=True)
     return tuple(float(v) for v in arr)
 
 
@@ -107,16 +90,18 @@ class ThrusterLayout:
             norm = float(np.linalg.norm(vec))
             if norm < 1e-12:
                 raise InputError(
-                    f"ThrusterLayout.directions[{i}] must be a non-zero vector, got {e!r}"
+                    f"ThrusterLayout.directions[{i}]", f"must be a non-zero vector, got {e!r}"
                 )
             vec = vec / norm
             directions.append((float(vec[0]), float(vec[1]), float(vec[2])))
         if not positions:
-            raise InputError("ThrusterLayout.positions must hold at least one thruster, got none")
+            raise InputError(
+                "ThrusterLayout.positions", "must hold at least one thruster, got none"
+            )
         if len(positions) != len(directions):
             raise InputError(
-                "ThrusterLayout.directions must have one entry per position "
-                f"({len(positions)}), got {len(directions)}"
+                "ThrusterLayout.directions",
+                f"must have one entry per position ({len(positions)}), got {len(directions)}",
             )
         object.__setattr__(self, "positions", positions)
         object.__setattr__(self, "directions", tuple(directions))
@@ -171,6 +156,11 @@ def paper_thruster_layout(d: float, h: float, x: float = 0.0) -> ThrusterLayout:
 
 
 _POSITIVE = ("mass", "Ixx", "Iyy", "Izz", "length", "hull_radius", "g", "rho")
+_UNITS = {
+    "mass": "kg", "Ixx": "kg m^2", "Iyy": "kg m^2", "Izz": "kg m^2", "length": "m",
+    "hull_radius": "m", "g": "m/s^2", "rho": "kg/m^3", "r1": "m", "r2": "m", "d": "m",
+    "h_cb": "m", "h_thruster": "m", "thruster_time_constant": "s",
+}  # fmt: skip
 _NON_NEGATIVE = ("r1", "r2", "d", "h_cb", "h_thruster")
 
 
@@ -294,49 +284,29 @@ class VehicleParams:
 
     def __post_init__(self) -> None:
         for name in _POSITIVE + _NON_NEGATIVE:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise InputError(f"VehicleParams.{name} must be a number, got {value!r}")
-            if not math.isfinite(value):
-                raise InputError(f"VehicleParams.{name} must be finite, got {value!r}")
-            if name in _POSITIVE and value <= 0:
-                raise InputError(f"VehicleParams.{name} must be positive, got {value!r}")
-            if name in _NON_NEGATIVE and value < 0:
-                raise InputError(f"VehicleParams.{name} must be non-negative, got {value!r}")
-            object.__setattr__(self, name, float(value))
+            value = check_number(
+                f"VehicleParams.{name}", getattr(self, name), unit=_UNITS.get(name, ""),
+                positive=name in _POSITIVE, non_negative=name in _NON_NEGATIVE,
+            )  # fmt: skip
+            object.__setattr__(self, name, value)
         if self.buoyancy is not None:
-            b = self.buoyancy
-            if isinstance(b, bool) or not isinstance(b, (int, float)) or not math.isfinite(b):
-                raise InputError(f"VehicleParams.buoyancy must be a finite number (N), got {b!r}")
-            if b < 0:
-                raise InputError(f"VehicleParams.buoyancy must be non-negative (N), got {b!r}")
-            object.__setattr__(self, "buoyancy", float(b))
+            b = check_number("VehicleParams.buoyancy", self.buoyancy, unit="N", non_negative=True)
+            object.__setattr__(self, "buoyancy", b)
         object.__setattr__(self, "r_g", _as_vector3("VehicleParams.r_g", self.r_g))
         if self.r_b is not None:
             object.__setattr__(self, "r_b", _as_vector3("VehicleParams.r_b", self.r_b))
-        if self.thrusters is not None and not isinstance(self.thrusters, ThrusterLayout):
-            raise InputError(
-                f"VehicleParams.thrusters must be a ThrusterLayout or None, got {self.thrusters!r}"
-            )
+        if self.thrusters is not None:
+            check_instance("VehicleParams.thrusters", self.thrusters, ThrusterLayout, "or None")
         if self.x_body_lift is not None:
-            xb = self.x_body_lift
-            if isinstance(xb, bool) or not isinstance(xb, (int, float)) or not math.isfinite(xb):
-                raise InputError(
-                    f"VehicleParams.x_body_lift must be a finite number (m), got {xb!r}"
-                )
-            object.__setattr__(self, "x_body_lift", float(xb))
+            xb = check_number("VehicleParams.x_body_lift", self.x_body_lift, unit="m")
+            object.__setattr__(self, "x_body_lift", xb)
         for name in ("cd_axial", "cd_crossflow", "cl_body", "thruster_time_constant"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise InputError(f"VehicleParams.{name} must be a number, got {value!r}")
-            if not math.isfinite(value) or value < 0:
-                raise InputError(
-                    f"VehicleParams.{name} must be a non-negative finite number, got {value!r}"
-                )
-            object.__setattr__(self, name, float(value))
-        sp = self.strip_points
-        if isinstance(sp, bool) or not isinstance(sp, int) or sp < 1:
-            raise InputError(f"VehicleParams.strip_points must be a positive integer, got {sp!r}")
+            value = check_number(
+                f"VehicleParams.{name}", getattr(self, name), unit=_UNITS.get(name, ""),
+                non_negative=True,
+            )  # fmt: skip
+            object.__setattr__(self, name, value)
+        check_integer("VehicleParams.strip_points", self.strip_points, minimum=1)
         for name in ("added_mass", "damping_linear"):
             value = getattr(self, name)
             if value is not None:
@@ -353,16 +323,17 @@ class VehicleParams:
         lo, hi = self.thrust_bounds
         if np.any(lo > hi):
             raise InputError(
-                f"VehicleParams.thrust_min must not exceed thrust_max, got {lo.tolist()} "
-                f"and {hi.tolist()}"
+                "VehicleParams.thrust_min",
+                f"must not exceed thrust_max, got {lo.tolist()} and {hi.tolist()}",
             )
         # Inertia about the CG must be physical: positive, triangle inequality.
         i = (self.Ixx, self.Iyy, self.Izz)
         for k, name in enumerate(("Ixx", "Iyy", "Izz")):
             if i[k] > i[(k + 1) % 3] + i[(k + 2) % 3] * (1 + 1e-12):
                 raise InputError(
-                    f"VehicleParams.{name} = {i[k]} exceeds the sum of the other two "
-                    "principal inertias: no rigid body has it"
+                    f"VehicleParams.{name}",
+                    f"= {i[k]} exceeds the sum of the other two principal inertias: "
+                    "no rigid body has it",
                 )
 
     # -- derived quantities ---------------------------------------------------
@@ -486,10 +457,10 @@ class VehicleParams:
             if key == "resolved":
                 continue
             if key not in names:
-                raise InputError(f"unknown vehicle parameter {key!r}")
+                raise InputError("data", f"holds an unknown vehicle parameter {key!r}")
             if key == "thrusters" and value is not None:
                 if not isinstance(value, Mapping):
-                    raise InputError(f"thrusters must be a table, got {value!r}")
+                    raise InputError("data['thrusters']", f"must be a table, got {value!r}")
                 value = ThrusterLayout(
                     positions=tuple(value["positions"]), directions=tuple(value["directions"])
                 )

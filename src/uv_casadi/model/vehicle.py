@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import InputError
-from ..validation import check_choice
+from ..validation import check_choice, check_instance
 from .hydrodynamics import hull_strips
 from .kinematics import (
     euler_rate_matrix,
@@ -179,13 +179,16 @@ def resolve_terms(terms: str | Sequence[str]) -> tuple[str | None, tuple[str, ..
         if terms in TERMS:
             return None, (terms,)
         raise InputError(
-            f"terms: unknown model {terms!r}; expected a preset ({', '.join(PRESETS)}) "
-            f"or a term ({', '.join(TERMS)})"
+            "terms",
+            f"must be a preset ({', '.join(PRESETS)}) or a term ({', '.join(TERMS)}), "
+            f"got the unknown model {terms!r}",
         )
     names: list[str] = []
     for name in terms:
         if not isinstance(name, str) or name not in TERMS:
-            raise InputError(f"terms: unknown term {name!r}; expected some of {', '.join(TERMS)}")
+            raise InputError(
+                "terms", f"must be some of {', '.join(TERMS)}, got the unknown term {name!r}"
+            )
         if name not in names:
             names.append(name)
     ordered = tuple(t for t in TERMS if t in names)  # canonical order
@@ -389,11 +392,9 @@ def build_model(
     """
     if params is None:
         params = VehicleParams()
-    if not isinstance(params, VehicleParams):
-        raise InputError(f"params must be a VehicleParams, got {type(params).__name__}")
+    check_instance("params", params, VehicleParams)
     preset, term_names = resolve_terms(terms)
-    if kinematics not in KINEMATICS:
-        raise InputError(f"kinematics must be one of {', '.join(KINEMATICS)}, got {kinematics!r}")
+    check_choice("kinematics", kinematics, KINEMATICS)
 
     n_thr = params.n_thrusters
     t_matrix = params.thrust_matrix()

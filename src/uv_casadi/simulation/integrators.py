@@ -20,6 +20,7 @@ import numpy as np
 from ..caching import BoundedCache
 from ..errors import CompilationError, CompilerWarning, InputError
 from ..model.vehicle import VehicleModel
+from ..validation import check_choice
 
 __all__ = [
     "EULER",
@@ -61,11 +62,14 @@ class ButcherTableau:
     def __post_init__(self) -> None:
         s = len(self.b)
         if len(self.a) != s or len(self.c) != s:
-            raise InputError(f"ButcherTableau {self.name}: a, b, c must have {s} stages")
+            raise InputError(
+                "ButcherTableau.a", f"(of {self.name!r}), b and c must have {s} stages each"
+            )
         for i, row in enumerate(self.a):
             if len(row) != i:
                 raise InputError(
-                    f"ButcherTableau {self.name}: row {i} of a must have {i} entries (explicit)"
+                    f"ButcherTableau.a[{i}]",
+                    f"(of {self.name!r}) must have {i} entries (an explicit method)",
                 )
 
 
@@ -86,9 +90,7 @@ METHODS: dict[str, ButcherTableau] = {t.name: t for t in (EULER, MIDPOINT, RK4)}
 def _tableau(method: str | ButcherTableau) -> ButcherTableau:
     if isinstance(method, ButcherTableau):
         return method
-    if method not in METHODS:
-        raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
-    return METHODS[method]
+    return METHODS[check_choice("method", method, METHODS)]
 
 
 def make_step(model: VehicleModel, method: str | ButcherTableau = "rk4") -> ca.Function:

@@ -23,7 +23,14 @@ from ..model.vehicle import EULER_STATE_NAMES
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
-__all__ = ["STATE_NAMES", "Trajectory", "thrust_names", "wrap_angle"]
+__all__ = [
+    "STATE_NAMES",
+    "Trajectory",
+    "TrajectoryTable",
+    "read_trajectory_table",
+    "thrust_names",
+    "wrap_angle",
+]
 
 STATE_NAMES = EULER_STATE_NAMES
 ANGLE_COLUMNS = (3, 4, 5)
@@ -38,6 +45,79 @@ def wrap_angle(angle: Any) -> np.ndarray:
     """Wrap angles (rad) to (-pi, pi]."""
     a = np.asarray(angle, dtype=float)
     return -(np.mod(-a + np.pi, 2 * np.pi) - np.pi)
+
+
+@dataclass(frozen=True)
+class TrajectoryTable:
+    """The columns of a trajectory CSV, checked (see :func:`read_trajectory_table`).
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (n,)
+        Times (s), from the ``t`` column: finite, strictly increasing.
+    thrust : numpy.ndarray, shape (n, n_thrusters)
+        The columns ``f1, f2, ...`` (N), as many as are numbered without a gap.
+    state : numpy.ndarray, shape (n, 12), or None
+        The columns ``x .. r`` when the file has all twelve, else None.
+    extra : dict of str to numpy.ndarray
+        Every other column, by name.
+    """
+
+    t: np.ndarray
+    thrust: np.ndarray
+    state: np.ndarray | None
+    extra: dict[str, np.ndarray]
+
+
+def read_trajectory_table(
+    path: str | os.PathLike[str], *, require_state: bool = False, argument: str = "path"
+) -> TrajectoryTable:
+    """Read a CSV of the trajectory contract: ``t``, the state columns, ``f1..fn``.
+
+    The one reader of trajectory and thrust files: :meth:`Trajectory.from_csv`
+    and :func:`~uv_casadi.simulation.read_thrust_file` both use it, so they
+    count the thrust columns the same way (``f1``, ``f2``, ... up to the first
+    missing number).
+
+    Parameters
+    ----------
+    path : path-like
+    require_state : bool, optional
+        Refuse a file without all twelve state columns.
+    argument : str, optional
+        The argument that named the file, for error messages.
+
+    Raises
+    ------
+    InputError
+        When the file cannot be read or parsed, a required column is missing,
+        t or a thrust is not finite, or t does not strictly increase.
+    """
+    cols = read_csv_table(path, argument=argument)
+    n_thr = 0
+    while f"f{n_thr + 1}" in cols:
+        n_thr += 1
+    required = ("t", *(STATE_NAMES if require_state else ()), "f1")
+    missing = [c for c in required if c not in cols]
+    if missing:
+        raise InputError(argument, f"{path}: is missing columns {', '.join(missing)}")
+    t = cols["t"]
+    thrust = np.column_stack([cols[c] for c in thrust_names(n_thr)])
+    if not np.all(np.isfinite(t)) or not np.all(np.isfinite(thrust)):
+        raise InputError(argument, f"{path}: holds a NaN or infinite t or thrust")
+    steps = np.diff(t)
+    if not np.all(steps > 0):
+        k = int(np.argmax(steps <= 0))
+        raise InputError(
+            argument,
+            f"{path}: column t must be strictly increasing (row {k + 2}: "
+            f"t = {t[k + 1]:g} after {t[k]:g})",
+        )
+    has_state = all(c in cols for c in STATE_NAMES)
+    state = np.column_stack([cols[c] for c in STATE_NAMES]) if has_state else None
+    named = {"t", *STATE_NAMES, *thrust_names(n_thr)}
+    extra = {k: v for k, v in cols.items() if k not in named}
+    return TrajectoryTable(t=t, thrust=thrust, state=state, extra=extra)
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,13 +157,13 @@ class Trajectory:
         thrust = np.array(self.thrust, dtype=float)
         n = t.size
         if state.shape != (n, 12):
-            raise InputError(f"Trajectory.state must have shape ({n}, 12), got {state.shape}")
+            raise InputError("Trajectory.state", f"must have shape ({n}, 12), got {state.shape}")
         if thrust.ndim != 2 or thrust.shape[0] != n:
             raise InputError(
-                f"Trajectory.thrust must have shape ({n}, n_thrusters), got {thrust.shape}"
+                "Trajectory.thrust", f"must have shape ({n}, n_thrusters), got {thrust.shape}"
             )
         if n > 1 and not np.all(np.diff(t) > 0):
-            raise InputError("Trajectory.t must be strictly increasing")
+            raise InputError("Trajectory.t", "must be strictly increasing")
         angles = state[:, ANGLE_COLUMNS]
         if np.any(angles <= -np.pi) or np.any(angles > np.pi):
             state[:, ANGLE_COLUMNS] = wrap_angle(angles)
@@ -91,7 +171,9 @@ class Trajectory:
         for k, v in self.extra.items():
             col = np.array(v, dtype=float).reshape(-1)
             if col.size != n:
-                raise InputError(f"Trajectory.extra[{k!r}] must have {n} values, got {col.size}")
+                raise InputError(
+                    f"Trajectory.extra[{k!r}]", f"must have {n} values, got {col.size}"
+                )
             extra[k] = col
         for arr in (t, state, thrust, *extra.values()):
             arr.setflags(write=False)
@@ -194,25 +276,11 @@ class Trajectory:
         Raises
         ------
         InputError
-            When a state or thrust column is missing, or t is not increasing.
+            As :func:`read_trajectory_table` (argument ``path``).
         """
-        cols = read_csv_table(path, what=f"trajectory file {path}")
-        missing = [c for c in ("t", *STATE_NAMES, "f1") if c not in cols]
-        if missing:
-            raise InputError(f"trajectory file {path}: missing columns {', '.join(missing)}")
-        n_thr = 0
-        while f"f{n_thr + 1}" in cols:
-            n_thr += 1
-        named = {"t", *STATE_NAMES, *thrust_names(n_thr)}
-        t = cols["t"]
-        if t.size > 1 and not np.all(np.diff(t) > 0):
-            raise InputError(f"trajectory file {path}: column t must be strictly increasing")
-        return cls(
-            t=t,
-            state=np.column_stack([cols[c] for c in STATE_NAMES]),
-            thrust=np.column_stack([cols[c] for c in thrust_names(n_thr)]),
-            extra={k: v for k, v in cols.items() if k not in named},
-        )
+        table = read_trajectory_table(path, require_state=True)
+        assert table.state is not None  # required above
+        return cls(t=table.t, state=table.state, thrust=table.thrust, extra=table.extra)
 
     # -- plots ----------------------------------------------------------------
     def plot(self, path: str | os.PathLike[str] | None = None, **kwargs: Any) -> Figure:

@@ -12,8 +12,9 @@ import numpy as np
 from ..errors import EulerSingularityError, InputError, NonFiniteStateError, SimulationError
 from ..model.kinematics import EULER_COS_THETA_MIN
 from ..model.vehicle import VehicleModel
+from ..validation import check_instance, check_number, check_state
 from .integrators import ButcherTableau, make_rollout
-from .results import Trajectory
+from .results import Trajectory, read_trajectory_table
 
 __all__ = ["EULER_COS_THETA_MIN", "PAPER_CASES", "read_thrust_file", "simulate", "steps_for"]
 
@@ -28,18 +29,6 @@ PAPER_CASES: dict[str, tuple[float, float, float, float]] = {
 ThrustFunction = Callable[[float, np.ndarray], Any]
 
 
-def _positive_finite(name: str, value: Any, unit: str) -> float:
-    if isinstance(value, bool):
-        raise InputError(f"{name} must be a positive number ({unit}), got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a positive number ({unit}), got {value!r}") from None
-    if not math.isfinite(v) or v <= 0:
-        raise InputError(f"{name} must be a positive finite number ({unit}), got {value!r}")
-    return v
-
-
 def steps_for(t_final: float, dt: float, *, name: str = "t_final") -> int:
     """Number of steps of ``dt`` in ``t_final``; an error unless it is whole.
 
@@ -50,43 +39,26 @@ def steps_for(t_final: float, dt: float, *, name: str = "t_final") -> int:
     """
     n = round(t_final / dt)
     if n < 1 or abs(n * dt - t_final) > 1e-9 * max(1.0, abs(t_final)):
-        raise InputError(f"{name} must be a whole number of steps dt = {dt:g} s, got {t_final:g} s")
+        raise InputError(name, f"must be a whole number of steps dt = {dt:g} s, got {t_final:g} s")
     return int(n)
 
 
-def _initial_state(x0: Any) -> np.ndarray:
-    if x0 is None:
-        return np.zeros(12)
-    try:
-        arr = np.asarray(x0, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise InputError(f"x0 must be 12 numbers [eta; nu], got {x0!r}") from None
-    if arr.size != 12:
-        raise InputError(
-            f"x0 must have 12 values [x,y,z,phi,theta,psi,u,v,w,p,q,r], got {arr.size}"
-        )
-    if not np.all(np.isfinite(arr)):
-        raise InputError("x0 must be finite, got a NaN or infinite value")
-    return arr
-
-
 def _thrust_array(thrust: Any, n_thr: int) -> np.ndarray:
+    expected = f"must be {n_thr} numbers [f1..f{n_thr}] (N), an (N, {n_thr}) array or a function"
+    if isinstance(thrust, (str, bytes, bool)):
+        raise InputError("thrust", f"{expected}, got {thrust!r}")
     try:
-        arr = np.asarray(thrust, dtype=float)
+        arr = np.array(thrust, dtype=float)
     except (TypeError, ValueError):
-        raise InputError(
-            f"thrust must be {n_thr} numbers, an (N, {n_thr}) array or a function, got {thrust!r}"
-        ) from None
+        raise InputError("thrust", f"{expected}, got {thrust!r}") from None
     if arr.ndim == 1 and arr.size != n_thr:
-        raise InputError(f"thrust must have {n_thr} values [f1..f{n_thr}] (N), got {arr.size}")
+        raise InputError("thrust", f"must have {n_thr} values [f1..f{n_thr}] (N), got {arr.size}")
     if arr.ndim == 2 and arr.shape[1] != n_thr:
-        raise InputError(f"thrust profile must have {n_thr} columns, got shape {arr.shape}")
+        raise InputError("thrust", f"as a profile must have {n_thr} columns, got shape {arr.shape}")
     if arr.ndim not in (1, 2) or arr.size == 0:
-        raise InputError(
-            f"thrust must be {n_thr} numbers or an (N, {n_thr}) array, got {arr.shape}"
-        )
+        raise InputError("thrust", f"{expected}, got an array of shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise InputError("thrust must be finite, got a NaN or infinite value")
+        raise InputError("thrust", "must be finite, got a NaN or infinite value")
     return arr
 
 
@@ -143,33 +115,37 @@ def simulate(
         trusted.  Use the
         quaternion model (the default of :func:`build_model`).
     """
-    if not isinstance(model, VehicleModel):
-        raise InputError(
-            f"model must be a VehicleModel (build_model()), got {type(model).__name__}"
-        )
-    dt = _positive_finite("dt", dt, "s")
-    x0_euler = _initial_state(x0)
+    check_instance("model", model, VehicleModel, "from build_model()")
+    dt = check_number("dt", dt, unit="s", positive=True)
+    x0_euler = check_state("x0", x0)
     n_thr = model.n_thrusters
     feedback: ThrustFunction | None = None
     profile: np.ndarray | None = None
     if callable(thrust):
         feedback = thrust
-        t_final = 20.0 if t_final is None else _positive_finite("t_final", t_final, "s")
+        t_final = (
+            20.0 if t_final is None else check_number("t_final", t_final, unit="s", positive=True)
+        )
         n = steps_for(t_final, dt)
     else:
         arr = _thrust_array(thrust, n_thr)
         if arr.ndim == 1:
-            t_final = 20.0 if t_final is None else _positive_finite("t_final", t_final, "s")
+            t_final = (
+                20.0
+                if t_final is None
+                else check_number("t_final", t_final, unit="s", positive=True)
+            )
             n = steps_for(t_final, dt)
             profile = np.tile(arr, (n, 1))
         else:
             n = arr.shape[0]
             if t_final is not None:
-                t_final = _positive_finite("t_final", t_final, "s")
+                t_final = check_number("t_final", t_final, unit="s", positive=True)
                 if steps_for(t_final, dt) != n:
                     raise InputError(
-                        f"t_final = {t_final:g} s is {steps_for(t_final, dt)} steps of dt, "
-                        f"but the thrust profile has {n} rows"
+                        "t_final",
+                        f"= {t_final:g} s is {steps_for(t_final, dt)} steps of dt, "
+                        f"but the thrust profile has {n} rows",
                     )
             profile = arr
     euler = model.kinematics == "euler"
@@ -199,8 +175,9 @@ def simulate(
             fk = np.asarray(feedback(k * dt, outs[k].copy()), dtype=float).reshape(-1)
             if fk.size != n_thr or not np.all(np.isfinite(fk)):
                 raise InputError(
-                    f"thrust function must return {n_thr} finite values, got {fk!r} "
-                    f"at t = {k * dt:g} s"
+                    "thrust",
+                    f"as a function must return {n_thr} finite values, got {fk!r} "
+                    f"at t = {k * dt:g} s",
                 )
             applied[k] = fk
             res = rollout.run(states[k], fk[None, :], dt)
@@ -277,7 +254,7 @@ def _actual_thrust(
 
 
 def read_thrust_file(
-    path: Any, dt: float | None = None
+    path: Any, dt: float | None = None, *, n_thrusters: int | None = None
 ) -> tuple[np.ndarray, float, np.ndarray | None]:
     """Read a thrust profile from a CSV with columns ``t, f1..f4`` (more allowed).
 
@@ -292,6 +269,9 @@ def read_thrust_file(
     dt : float, optional
         Integration step (s); must divide every interval of the file.
         Default: the file's own step (its smallest interval).
+    n_thrusters : int, optional
+        The number of thrust columns the file must have (``f1..fn``);
+        default: as many as it numbers.
 
     Returns
     -------
@@ -306,52 +286,40 @@ def read_thrust_file(
     ------
     InputError
         On missing columns, fewer than two rows, t not starting at 0, t not
-        strictly increasing, non-finite values, or a dt that does not divide
-        the intervals; messages start with ``--thrust-file``.
+        strictly increasing, non-finite values (argument ``path``), or a dt
+        that does not divide the intervals (argument ``dt``).
     """
-    from ..files import read_csv_table
-    from .results import STATE_NAMES
-
-    what = "--thrust-file"
-    cols = read_csv_table(path, what=what)
-    missing = [c for c in ("t", "f1", "f2", "f3", "f4") if c not in cols]
-    if missing:
-        raise InputError(f"{what}: {path} is missing columns {', '.join(missing)}")
-    n_thr = 4
-    while f"f{n_thr + 1}" in cols:
-        n_thr += 1
-    t = cols["t"]
-    thrust = np.column_stack([cols[f"f{i + 1}"] for i in range(n_thr)])
-    if t.size < 2:
-        raise InputError(f"{what}: {path} needs at least two rows (the run ends at the last t)")
-    if not np.all(np.isfinite(t)) or not np.all(np.isfinite(thrust)):
-        raise InputError(f"{what}: {path} holds a NaN or infinite t or thrust")
-    if abs(t[0]) > 1e-12:
-        raise InputError(f"{what}: {path} must start at t = 0, got t = {t[0]:g}")
-    steps = np.diff(t)
-    if not np.all(steps > 0):
-        k = int(np.argmax(steps <= 0))
+    table = read_trajectory_table(path)
+    t, thrust = table.t, table.thrust
+    if n_thrusters is not None and thrust.shape[1] != n_thrusters:
         raise InputError(
-            f"{what}: {path} column t must be strictly increasing (row {k + 2}: "
-            f"t = {t[k + 1]:g} after {t[k]:g})"
+            "path",
+            f"{path}: must have the columns f1..f{n_thrusters}, one per thruster, "
+            f"got {thrust.shape[1]}",
         )
+    if t.size < 2:
+        raise InputError("path", f"{path}: needs at least two rows (the run ends at the last t)")
+    if abs(t[0]) > 1e-12:
+        raise InputError("path", f"{path}: must start at t = 0, got t = {t[0]:g}")
+    steps = np.diff(t)
     if dt is None:
         # the file's own step, recovered from the whole span (t = k dt written
         # to 17 digits: differences of neighbours carry rounding)
         total = int(np.round(steps / steps.min()).sum())
         step = float((t[-1] - t[0]) / total)
     else:
-        step = _positive_finite("--dt", dt, "s")
+        step = check_number("dt", dt, unit="s", positive=True)
     counts = np.round(steps / step)
     if np.any(np.abs(counts * step - steps) > 1e-9 * np.maximum(1.0, steps)) or np.any(counts < 1):
         raise InputError(
-            f"--dt = {step:g} s must divide every interval of {path} "
-            f"(intervals from {steps.min():g} to {steps.max():g} s)"
+            "dt",
+            f"= {step:g} s must divide every interval of {path} "
+            f"(intervals from {steps.min():g} to {steps.max():g} s)",
         )
     profile = np.repeat(thrust[:-1], counts.astype(int), axis=0)
     x0 = None
-    if all(c in cols for c in STATE_NAMES):
-        x0 = np.array([cols[c][0] for c in STATE_NAMES])
+    if table.state is not None:
+        x0 = table.state[0].copy()
         if not np.all(np.isfinite(x0)):
-            raise InputError(f"{what}: {path} first row holds a non-finite state")
+            raise InputError("path", f"{path}: its first row holds a non-finite state")
     return profile, step, x0
