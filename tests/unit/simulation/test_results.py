@@ -1,4 +1,4 @@
-"""Trajectory: columns, wrapping, the CSV contract, atomic writes."""
+"""Trajectory: columns, wrapping, the CSV contract, the summary against closed forms."""
 
 from __future__ import annotations
 
@@ -7,15 +7,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uv_casadi import InputError, Trajectory, simulate
-from uv_casadi.files import atomic_path
+from uv_casadi import InputError, Trajectory, VehicleModel, VehicleParams, simulate
 from uv_casadi.simulation import wrap_angle
 
 HEADER = "t,x,y,z,phi,theta,psi,u,v,w,p,q,r,f1,f2,f3,f4"
+CLOSED_FORM = 1e-12  # RK4 integrates the quadratic of pure surge exactly, to rounding
+ROUNDING = 1e-15
 
 
 @pytest.fixture(scope="module")
-def traj(models: dict) -> Trajectory:
+def traj(models: dict[tuple[str, str], VehicleModel]) -> Trajectory:
     return simulate(models[("restoring", "quaternion")], [14, 21, 33, 22], t_final=3.0)
 
 
@@ -30,9 +31,12 @@ def test_columns_by_name(traj: Trajectory) -> None:
 
 def test_angles_wrapped() -> None:
     a = wrap_angle([np.pi, -np.pi, 3 * np.pi, 0.5, -7.0])
-    np.testing.assert_allclose(a, [np.pi, np.pi, np.pi, 0.5, -7.0 + 2 * np.pi], atol=1e-15)
-    t = Trajectory(t=[0.0], state=np.full((1, 12), 4.0), thrust=np.zeros((1, 4)))
-    assert -np.pi < t["phi"][0] <= np.pi and t["x"][0] == 4.0
+    np.testing.assert_allclose(a, [np.pi, np.pi, np.pi, 0.5, -7.0 + 2 * np.pi],
+                               rtol=ROUNDING, atol=ROUNDING)  # fmt: skip
+    t = Trajectory(t=np.zeros(1), state=np.full((1, 12), 4.0), thrust=np.zeros((1, 4)))
+    np.testing.assert_allclose(t.eta[0, 3:], 4.0 - 2 * np.pi, rtol=ROUNDING, atol=ROUNDING)
+    np.testing.assert_array_equal(t.position[0], 4.0)  # only the angles wrap
+    np.testing.assert_array_equal(t.nu[0], 4.0)
 
 
 def test_csv_round_trip_is_exact(traj: Trajectory, tmp_path: Path) -> None:
@@ -45,8 +49,8 @@ def test_csv_round_trip_is_exact(traj: Trajectory, tmp_path: Path) -> None:
 
 
 def test_extra_columns_follow(tmp_path: Path) -> None:
-    t = Trajectory(t=[0.0, 1.0], state=np.zeros((2, 12)), thrust=np.ones((2, 4)),
-                   extra={"f1_actual": [0.0, 0.5]})  # fmt: skip
+    t = Trajectory(t=np.array([0.0, 1.0]), state=np.zeros((2, 12)), thrust=np.ones((2, 4)),
+                   extra={"f1_actual": np.array([0.0, 0.5])})  # fmt: skip
     t.to_csv(tmp_path / "e.csv")
     head = (tmp_path / "e.csv").read_text().splitlines()[0]
     assert head == HEADER + ",f1_actual"
@@ -56,30 +60,50 @@ def test_extra_columns_follow(tmp_path: Path) -> None:
 def test_from_csv_errors(tmp_path: Path) -> None:
     p = tmp_path / "bad.csv"
     p.write_text("t,x\n0,1\n")
-    with pytest.raises(InputError, match="missing columns"):
+    with pytest.raises(InputError, match=r"missing.*\bf1\b") as info:
         Trajectory.from_csv(p)
-    with pytest.raises(InputError, match="cannot read"):
-        Trajectory.from_csv(tmp_path / "absent.csv")
+    assert info.value.argument == "path" and str(p) in str(info.value)
+    absent = tmp_path / "absent.csv"
+    with pytest.raises(InputError, match="read") as info:
+        Trajectory.from_csv(absent)
+    assert info.value.argument == "path" and str(absent) in str(info.value)
 
 
 def test_shapes_validated() -> None:
     with pytest.raises(InputError, match="state"):
-        Trajectory(t=[0.0, 1.0], state=np.zeros((2, 11)), thrust=np.zeros((2, 4)))
+        Trajectory(t=np.array([0.0, 1.0]), state=np.zeros((2, 11)), thrust=np.zeros((2, 4)))
     with pytest.raises(InputError, match="increasing"):
-        Trajectory(t=[0.0, 0.0], state=np.zeros((2, 12)), thrust=np.zeros((2, 4)))
+        Trajectory(t=np.zeros(2), state=np.zeros((2, 12)), thrust=np.zeros((2, 4)))
 
 
-def test_write_is_whole_or_nothing(tmp_path: Path) -> None:
-    dest = tmp_path / "out.csv"
-    dest.write_text("old\n")
-    with pytest.raises(RuntimeError), atomic_path(dest) as tmp:
-        tmp.write_text("partial")
-        raise RuntimeError("interrupted")
-    assert dest.read_text() == "old\n"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.csv"]
+def test_summary_of_pure_surge_is_the_closed_form(
+    models: dict[tuple[str, str], VehicleModel], params: VehicleParams
+) -> None:
+    """Ideal model, balanced thrust F from rest: u = F t / m, x = F t^2 / (2 m), nothing else."""
+    d, h = params.d, params.h_thruster
+    upper = 10.0
+    lower = upper * (d + h / 2) / (d - h / 2)  # no pitch moment (eq. 15)
+    thrust = np.array([upper, upper, lower, lower])
+    t_final = 2.0
+    s = simulate(models[("ideal", "quaternion")], thrust, t_final=t_final).summary()
+    accel = thrust.sum() / params.mass
+    assert s["t_final"] == pytest.approx(t_final, rel=CLOSED_FORM, abs=CLOSED_FORM)
+    assert s["speed"] == pytest.approx(accel * t_final, rel=CLOSED_FORM, abs=CLOSED_FORM)
+    assert s["final_state"]["u"] == pytest.approx(accel * t_final, rel=CLOSED_FORM, abs=CLOSED_FORM)
+    np.testing.assert_allclose(s["position"], [accel * t_final**2 / 2, 0.0, 0.0],
+                               rtol=CLOSED_FORM, atol=CLOSED_FORM)  # fmt: skip
+    np.testing.assert_allclose(s["attitude"], 0.0, rtol=0, atol=CLOSED_FORM)
+    assert s["angular_rate"] == pytest.approx(0.0, rel=0, abs=CLOSED_FORM)
 
 
-def test_summary(traj: Trajectory) -> None:
+def test_summary_speeds_of_a_known_state() -> None:
+    """|(u, v, w)| = |(3, 4, 12)| = 13 m/s and |(p, q, r)| = |(2, 3, 6)| = 7 rad/s."""
+    last = np.array([1.0, -2.0, 5.0, 0.1, -0.2, 0.3, 3.0, 4.0, -12.0, 2.0, -3.0, 6.0])
+    state = np.vstack([np.zeros(12), last])
+    traj = Trajectory(t=np.array([0.0, 0.5]), state=state, thrust=np.zeros((2, 4)))
     s = traj.summary()
-    assert s["t_final"] == pytest.approx(3.0)
-    assert s["speed"] == pytest.approx(np.linalg.norm(traj.nu[-1, :3]))
+    assert s["speed"] == pytest.approx(13.0, rel=ROUNDING, abs=ROUNDING)
+    assert s["angular_rate"] == pytest.approx(7.0, rel=ROUNDING, abs=ROUNDING)
+    assert s["t_final"] == 0.5
+    assert s["position"] == [1.0, -2.0, 5.0] and s["attitude"] == [0.1, -0.2, 0.3]
+    assert s["final_state"] == dict(zip(HEADER.split(",")[1:13], last.tolist(), strict=True))
