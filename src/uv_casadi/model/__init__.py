@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from .paramfile import load_params, params_from_toml, params_to_toml
 from .params import ThrusterLayout, VehicleParams, paper_thruster_layout
 from .vehicle import (
     EULER_STATE_NAMES,
@@ -29,7 +30,10 @@ __all__ = [
     "build_model",
     "coriolis_matrix",
     "damping_vector",
+    "load_params",
     "paper_thruster_layout",
+    "params_from_toml",
+    "params_to_toml",
     "resolve_terms",
     "restoring_vector",
 ]
