@@ -5,11 +5,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uv_casadi import VehicleParams, build_model, simulate
+from uv_casadi import Trajectory, VehicleModel, VehicleParams, build_model, simulate
 from uv_casadi.model.kinematics import rotation_matrices
 
 ENERGY_DRIFT = 1e-6
-SAME = {"rtol": 1e-12, "atol": 1e-12}
+SAME = 1e-12  # the same quantity by two constructions, to rounding
+TERMINAL = 1e-9  # 40 s = many time constants: the terminal speed is reached to this
+CURRENT_CLOSED_FORM = 1e-9  # RK4, dt = 0.01, on the 1/(1 + k t) relative surge speed
+DRIFT_RATE = 1e-3  # the drift speed over the last 6 s of a 60 s run, m/s
+FIRST_STEP = 1e-3  # w(dt) / dt against the initial sinking rate: O(dt) change of rate
+LAG_CLOSED_FORM = 2e-7  # RK4 at dt / tau = 1/30 on the first-order thruster lag
+ROUNDING = 1e-12
+SETTLED = 1e-3  # what is left of the relative motion after 60 s (of the start)
+EFFECT = 1e-6  # a term switched on changes the right-hand side by more than this
 RNG = np.random.default_rng(5)
 CONSERVATIVE = ["restoring", "added_mass", "coriolis"]
 
@@ -22,9 +30,9 @@ def random_state(scale: float = 0.5) -> np.ndarray:
     return x
 
 
-def energies(model: object, traj: object) -> np.ndarray:
-    m = model  # the model's energy Function takes its own state
-    return np.array([float(m.energy(m.model_state(x))) for x in traj.state])  # type: ignore[attr-defined]
+def energies(model: VehicleModel, traj: Trajectory) -> np.ndarray:
+    """The model's energy (its Function takes the model's own state) along a trajectory."""
+    return np.array([float(model.energy(model.model_state(x))) for x in traj.state])
 
 
 @pytest.mark.parametrize("kinematics", ["euler", "quaternion"])
@@ -43,7 +51,7 @@ def test_mass_matrix_is_m_rb_plus_m_a() -> None:
     full = build_model(p, terms="full")
     rigid = build_model(p, terms="restoring")
     np.testing.assert_allclose(full.mass_matrix - rigid.mass_matrix,
-                               np.diag(p.added_mass_diagonal), **SAME)  # fmt: skip
+                               np.diag(p.added_mass_diagonal), rtol=SAME, atol=SAME)  # fmt: skip
     assert np.all(np.linalg.eigvalsh(full.mass_matrix) > 0)
 
 
@@ -52,7 +60,7 @@ def test_damping_never_adds_energy() -> None:
     for _ in range(3):
         traj = simulate(model, np.zeros(4), t_final=10.0, dt=0.01, x0=random_state(1.0))
         e = energies(model, traj)
-        assert np.all(np.diff(e) <= 1e-12 * abs(e[0]))
+        assert np.all(np.diff(e) <= ROUNDING * abs(e[0]))
         assert e[-1] < 0.5 * e[0]
 
 
@@ -65,9 +73,9 @@ def test_terminal_speed_of_the_surge_drag_law() -> None:
     quad = 0.5 * p.rho * p.cd_axial * np.pi * p.hull_radius**2
     lin = p.linear_damping[0]
     u_t = (-lin + np.sqrt(lin**2 + 4 * quad * force)) / (2 * quad)
-    assert traj["u"][-1] == pytest.approx(u_t, rel=1e-9)
+    assert traj["u"][-1] == pytest.approx(u_t, rel=TERMINAL, abs=0)
     assert np.all(np.diff(traj["u"]) >= 0)  # approaches from below
-    assert np.max(np.abs(traj.state[:, [1, 2, 3, 4, 5, 7, 8, 9, 10, 11]])) < 1e-12
+    assert np.max(np.abs(traj.state[:, [1, 2, 3, 4, 5, 7, 8, 9, 10, 11]])) < ROUNDING
 
 
 def test_surge_current_closed_form() -> None:
@@ -78,7 +86,7 @@ def test_surge_current_closed_form() -> None:
     c = 0.5 * p.rho * p.cd_axial * np.pi * p.hull_radius**2
     m11 = p.mass + p.added_mass_diagonal[0]
     u_r = -0.5 / (1 + c * 0.5 * traj.t / m11)
-    np.testing.assert_allclose(traj["u"], 0.5 + u_r, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(traj["u"], 0.5 + u_r, rtol=0, atol=CURRENT_CLOSED_FORM)
 
 
 def test_drift_with_a_current() -> None:
@@ -92,12 +100,14 @@ def test_drift_with_a_current() -> None:
     rot = rotation_matrices(traj.state[:, 3:6])
     v_ned = np.einsum("nij,nj->ni", rot, traj.nu[:, :3])
     rel = np.linalg.norm(v_ned - current, axis=1)
-    assert rel[0] == pytest.approx(np.linalg.norm(current))
-    assert rel[-1] < 1e-3 * rel[0]
-    assert np.all(np.diff(rel[100:]) <= 1e-12)  # the relative speed only falls
-    assert np.linalg.norm(traj.nu[-1, 3:]) < 1e-3  # and stops turning
+    assert rel[0] == pytest.approx(np.linalg.norm(current), rel=ROUNDING, abs=ROUNDING)
+    assert rel[-1] < SETTLED * rel[0]
+    assert np.all(np.diff(rel[100:]) <= ROUNDING)  # the relative speed only falls
+    assert np.linalg.norm(traj.nu[-1, 3:]) < SETTLED  # and stops turning
     drift = traj.position[-1] - traj.position[-600]
-    np.testing.assert_allclose(drift / (traj.t[-1] - traj.t[-600]), current, atol=1e-3)
+    np.testing.assert_allclose(
+        drift / (traj.t[-1] - traj.t[-600]), current, rtol=0, atol=DRIFT_RATE
+    )
 
 
 def test_terms_combine_freely() -> None:
@@ -111,11 +121,15 @@ def test_terms_combine_freely() -> None:
     rigid_coriolis = build_model(zeroed, terms=["restoring", "coriolis"])
     for _ in range(10):
         x, f = random_state(), RNG.normal(size=4) * 10
-        np.testing.assert_allclose(only.rhs(only.model_state(x), f),
-                                   preset.rhs(preset.model_state(x), f), **SAME)  # fmt: skip
+        np.testing.assert_allclose(
+            only.rhs(only.model_state(x), f),
+            preset.rhs(preset.model_state(x), f),
+            rtol=SAME,
+            atol=SAME,
+        )
         np.testing.assert_allclose(full_zero.rhs(full_zero.model_state(x), f),
                                    rigid_coriolis.rhs(rigid_coriolis.model_state(x), f),
-                                   **SAME)  # fmt: skip
+                                   rtol=SAME, atol=SAME)  # fmt: skip
     # and each term does change the right-hand side when its data are non-zero
     x, f = random_state(), RNG.normal(size=4)
     base = build_model(p, terms=["restoring"]).rhs(only.model_state(x), f)
@@ -127,7 +141,7 @@ def test_terms_combine_freely() -> None:
             terms = ["restoring", extra]
             ref = only
         got = build_model(p, terms=terms).rhs(only.model_state(x), f)
-        assert np.max(np.abs(got - ref.rhs(only.model_state(x), f))) > 1e-6, extra
+        assert np.max(np.abs(got - ref.rhs(only.model_state(x), f))) > EFFECT, extra
     del base
 
 
@@ -136,7 +150,7 @@ def test_heavy_vehicle_sinks_at_the_closed_form_rate() -> None:
     model = build_model(p, terms="full")
     traj = simulate(model, np.zeros(4), t_final=0.02, dt=0.001)
     a0 = (p.weight - p.buoyancy_force) / (p.mass + p.added_mass_diagonal[2])
-    assert traj["w"][1] / 0.001 == pytest.approx(a0, rel=1e-3)
+    assert traj["w"][1] / 0.001 == pytest.approx(a0, rel=FIRST_STEP, abs=0)
 
 
 def test_thrust_saturation_and_lag() -> None:
@@ -151,11 +165,11 @@ def test_thrust_saturation_and_lag() -> None:
     target = np.clip(command, [-5, -5, -10, -10], 20.0)
     closed = target[None, :] * (1 - np.exp(-traj.t[:, None] / tau_lag))
     actual = np.column_stack([traj[f"f{i}_actual"] for i in range(1, 5)])
-    np.testing.assert_allclose(actual, closed, rtol=0, atol=2e-7)  # RK4 at dt / tau = 1/30
+    np.testing.assert_allclose(actual, closed, rtol=0, atol=LAG_CLOSED_FORM)
     np.testing.assert_array_equal(traj.thrust[0], command)  # f1..f4 stay the commanded ones
     sat_only = build_model(VehicleParams(thrust_max=20.0), terms="ideal")
     traj = simulate(sat_only, [30, 30, 30, 30], t_final=1.0)
-    assert traj["u"][-1] == pytest.approx(80 / 28.6, rel=1e-12)
+    assert traj["u"][-1] == pytest.approx(80 / 28.6, rel=ROUNDING, abs=ROUNDING)
     np.testing.assert_array_equal(traj["f1_actual"], 20.0)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from pathlib import Path
 
@@ -10,6 +11,8 @@ import pytest
 
 from uv_casadi import InputError, VehicleParams
 from uv_casadi.model.paramfile import SCHEMA, load_params, params_from_toml, params_to_toml
+
+ROUNDING = 1e-12
 
 
 def test_default_file_is_complete_and_round_trips() -> None:
@@ -38,7 +41,9 @@ def test_custom_vehicle_round_trips(tmp_path: Path) -> None:
 def test_partial_file_keeps_defaults() -> None:
     p = params_from_toml("[rigid_body]\nmass = 30.0\n[environment]\ncurrent = [0.5, 0, 0]\n")
     assert p.mass == 30.0 and p.current == (0.5, 0.0, 0.0) and p.Ixx == 0.143
-    assert p.buoyancy_force == pytest.approx(30.0 * 9.81)  # still neutral
+    assert p.buoyancy_force == pytest.approx(
+        30.0 * 9.81, rel=ROUNDING, abs=ROUNDING
+    )  # still neutral
 
 
 @pytest.mark.parametrize(
@@ -59,10 +64,9 @@ def test_partial_file_keeps_defaults() -> None:
     ],
 )
 def test_bad_files_name_the_key(text: str, names: str) -> None:
-    with pytest.raises(
-        InputError, match=rf"params file x\.toml: .*{__import__('re').escape(names)}"
-    ):
+    with pytest.raises(InputError, match=rf"params file x\.toml: .*{re.escape(names)}") as info:
         params_from_toml(text, "x.toml")
+    assert info.value.source == "params file x.toml"
 
 
 def test_missing_file() -> None:

@@ -9,7 +9,8 @@ import pytest
 from uv_casadi import InputError, VehicleModel, VehicleParams, build_model
 from uv_casadi.model import resolve_terms
 
-TIGHT = {"rtol": 1e-12, "atol": 1e-12}
+TIGHT = 1e-12  # two evaluations of the same closed form, to rounding
+POWER = 1e-10  # a gradient of the energy dotted with the right-hand side
 RNG = np.random.default_rng(3)
 
 
@@ -42,10 +43,12 @@ def test_restoring_force_matches_errata_formula(kinematics: str) -> None:
     for _ in range(10):
         x = np.concatenate([RNG.normal(size=3), RNG.uniform(-1.4, 1.4, 3), RNG.normal(size=6)])
         g = np.asarray(model.restoring_force(state_at(model, x))).ravel()
-        np.testing.assert_allclose(g, errata_g(p, x[3], x[4]), **TIGHT)
+        np.testing.assert_allclose(g, errata_g(p, x[3], x[4]), rtol=TIGHT, atol=TIGHT)
 
 
-def test_eq11_neutral_vehicle(models: dict, params: VehicleParams) -> None:
+def test_eq11_neutral_vehicle(
+    models: dict[tuple[str, str], VehicleModel], params: VehicleParams
+) -> None:
     """ERRATA point 5: g = [0, 0, 0, W h c(theta) s(phi), W h s(theta), 0], restoring."""
     model = models[("restoring", "euler")]
     wh = params.weight * params.h_cb
@@ -54,25 +57,27 @@ def test_eq11_neutral_vehicle(models: dict, params: VehicleParams) -> None:
     x[3:5] = phi, theta
     g = np.asarray(model.restoring_force(x)).ravel()
     expected = [0, 0, 0, wh * np.cos(theta) * np.sin(phi), wh * np.sin(theta), 0]
-    np.testing.assert_allclose(g, expected, **TIGHT)
+    np.testing.assert_allclose(g, expected, rtol=TIGHT, atol=TIGHT)
     nu_dot = model.rhs(x, np.zeros(4))[6:]
     assert nu_dot[3] < 0 and nu_dot[4] > 0  # opposes a positive roll and a negative pitch
 
 
-def test_ideal_model_is_eq18(models: dict, params: VehicleParams) -> None:
+def test_ideal_model_is_eq18(
+    models: dict[tuple[str, str], VehicleModel], params: VehicleParams
+) -> None:
     model = models[("ideal", "euler")]
     f = np.array([14.0, 21.0, 33.0, 22.0])
     x = np.concatenate([[1, 2, 3, 0.4, 0.5, 0.6], RNG.normal(size=6)])
     nu_dot = model.rhs(x, f)[6:]
     masses = np.array([params.mass] * 3 + [params.Ixx, params.Iyy, params.Izz])
-    np.testing.assert_allclose(nu_dot, params.thrust_matrix() @ f / masses, **TIGHT)
-    np.testing.assert_allclose(model.mass_matrix, np.diag(masses), **TIGHT)
+    np.testing.assert_allclose(nu_dot, params.thrust_matrix() @ f / masses, rtol=TIGHT, atol=TIGHT)
+    np.testing.assert_allclose(model.mass_matrix, np.diag(masses), rtol=TIGHT, atol=TIGHT)
 
 
 def test_mass_matrix_with_cg_offset_is_spd() -> None:
     model = build_model(VehicleParams(r_g=(0.05, 0.0, 0.02)))
     m = model.mass_matrix
-    np.testing.assert_allclose(m, m.T, **TIGHT)
+    np.testing.assert_allclose(m, m.T, rtol=TIGHT, atol=TIGHT)
     assert np.all(np.linalg.eigvalsh(m) > 0)
 
 
@@ -89,20 +94,22 @@ def test_power_balance(kinematics: str) -> None:
         f = RNG.normal(size=4) * 10
         power = float(np.asarray(grad(x)).ravel() @ model.rhs(x, f))
         expected = float(x[-6:] @ p.thrust_matrix() @ f)
-        assert power == pytest.approx(expected, rel=1e-10, abs=1e-10)
+        assert power == pytest.approx(expected, rel=POWER, abs=POWER)
 
 
-def test_euler_and_quaternion_right_hand_sides_agree(models: dict) -> None:
+def test_euler_and_quaternion_right_hand_sides_agree(
+    models: dict[tuple[str, str], VehicleModel],
+) -> None:
     for preset in ("ideal", "restoring"):
         me, mq = models[(preset, "euler")], models[(preset, "quaternion")]
         x = np.concatenate([RNG.normal(size=3), [0.3, -0.4, 2.0], RNG.normal(size=6)])
         f = np.array([10.0, -5.0, 7.0, 3.0])
         de, dq = me.rhs(x, f), mq.rhs(mq.model_state(x), f)
-        np.testing.assert_allclose(dq[:3], de[:3], **TIGHT)  # position rates
-        np.testing.assert_allclose(dq[7:], de[6:], **TIGHT)  # nu_dot
+        np.testing.assert_allclose(dq[:3], de[:3], rtol=TIGHT, atol=TIGHT)  # position rates
+        np.testing.assert_allclose(dq[7:], de[6:], rtol=TIGHT, atol=TIGHT)  # nu_dot
 
 
-def test_functions_are_named(models: dict) -> None:
+def test_functions_are_named(models: dict[tuple[str, str], VehicleModel]) -> None:
     model = models[("restoring", "quaternion")]
     assert model.dynamics.name() == "dynamics"
     assert model.dynamics.name_in() == ["state", "thrust"]
