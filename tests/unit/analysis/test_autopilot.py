@@ -6,28 +6,33 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from uv_casadi import InputError, VehicleParams, build_model, simulate
+from uv_casadi import InputError, Trajectory, VehicleModel, VehicleParams, build_model, simulate
 from uv_casadi.analysis import depth_heading_manoeuvre, design_autopilot, linearize, trim_cruise
 
 DEPTH_TOL = 0.05  # m
 HEADING_TOL = np.radians(0.5)
+SPEED_TOL = 0.01  # m/s
+ROLL_MAX = np.radians(5)  # roll is damped, not steered: it stays this small
 SETTLE = 30.0  # s
+FIRST_ORDER = 0.05  # |nonlinear - linear| / |linear| for thrust steps up to 0.2 N
+SECOND_ORDER_RATIO = 0.1  # halving eps divides the error by 4 to this (relative)
 
 
 @pytest.fixture(scope="module")
-def limited_full():  # type: ignore[no-untyped-def]
+def limited_full() -> VehicleModel:
     return build_model(VehicleParams(thrust_min=-40.0, thrust_max=40.0), terms="full")
 
 
-def test_depth_and_heading_change(limited_full) -> None:  # type: ignore[no-untyped-def]
+def test_depth_and_heading_change(limited_full: VehicleModel) -> None:
     pilot, traj = depth_heading_manoeuvre(limited_full, 1.0, depth_change=2.0,
                                           heading_change=np.radians(30), t_final=40.0)  # fmt: skip
+    assert isinstance(traj, Trajectory)
     assert np.all(np.real(pilot.closed_loop_poles) < 0)
     after = traj.t >= SETTLE
     assert np.max(np.abs(traj["z"][after] - 2.0)) < DEPTH_TOL
     assert np.max(np.abs(traj["psi"][after] - np.radians(30))) < HEADING_TOL
-    assert np.max(np.abs(traj["u"][after] - 1.0)) < 0.01
-    assert np.max(np.abs(traj["phi"])) < np.radians(5)  # roll stays small (damped, not steered)
+    assert np.max(np.abs(traj["u"][after] - 1.0)) < SPEED_TOL
+    assert np.max(np.abs(traj["phi"])) < ROLL_MAX
     assert traj.thrust.min() >= -40.0 and traj.thrust.max() <= 40.0
     assert traj.meta["integrator"]["steps"] == 4000
 
@@ -50,9 +55,9 @@ def test_linear_model_agrees_to_first_order() -> None:
         nonlin = traj.state[-1] - trim.state
         nonlin[0] -= trim.state[6] * t_end  # the trim itself moves on at U
         errors.append(np.max(np.abs(nonlin - lin)))
-        assert np.max(np.abs(nonlin - lin)) < 0.05 * np.max(np.abs(lin))
+        assert np.max(np.abs(nonlin - lin)) < FIRST_ORDER * np.max(np.abs(lin))
     ratios = np.array(errors[:-1]) / np.array(errors[1:])
-    np.testing.assert_allclose(ratios, 4.0, rtol=0.1)  # second order in eps
+    np.testing.assert_allclose(ratios, 4.0, rtol=SECOND_ORDER_RATIO, atol=0)  # second order
 
 
 def test_design_refuses_impossible_cruise() -> None:

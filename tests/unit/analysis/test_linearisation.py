@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uv_casadi import InputError, VehicleParams, build_model
+from uv_casadi import InputError, VehicleModel, VehicleParams, build_model
 from uv_casadi.analysis import (
     controllability,
     linearize,
@@ -15,16 +15,25 @@ from uv_casadi.analysis import (
     trim_cruise,
 )
 
-FD_REL = 1e-6
+FD_REL = 1e-6  # central differences against the exact Jacobians
+FD_STEP = 1e-6
+FREQUENCY = 1e-12  # natural frequencies and damping against their closed forms
+ROLL_DAMPING = 1e-9  # the default roll damping ratio, 0.1
+UNSTABLE = 1e-9  # a growth rate (1/s) above rounding
+RATE_SCALING = 1e-4  # the yaw divergence doubles with speed (|u| smoothed over 1 cm/s)
 RNG = np.random.default_rng(2)
 
 
-def central_differences(model: object, x: np.ndarray, f: np.ndarray, h: float = 1e-6) -> tuple:
-    m = model  # Euler model: its state is the 12-vector
-    fx = lambda xx: m.rhs(xx, f)  # type: ignore[attr-defined]  # noqa: E731
-    fu = lambda ff: m.rhs(x, ff)  # type: ignore[attr-defined]  # noqa: E731
-    a = np.column_stack([(fx(x + h * e) - fx(x - h * e)) / (2 * h) for e in np.eye(x.size)])
-    b = np.column_stack([(fu(f + h * e) - fu(f - h * e)) / (2 * h) for e in np.eye(f.size)])
+def central_differences(
+    model: VehicleModel, x: np.ndarray, f: np.ndarray, h: float = FD_STEP
+) -> tuple[np.ndarray, np.ndarray]:
+    """d rhs / d x and d rhs / d f of an Euler model (its state is the 12-vector)."""
+    a = np.column_stack(
+        [(model.rhs(x + h * e, f) - model.rhs(x - h * e, f)) / (2 * h) for e in np.eye(x.size)]
+    )
+    b = np.column_stack(
+        [(model.rhs(x, f + h * e) - model.rhs(x, f - h * e)) / (2 * h) for e in np.eye(f.size)]
+    )
     return a, b
 
 
@@ -56,11 +65,13 @@ def test_roll_and_pitch_frequencies_at_rest(params: VehicleParams) -> None:
     sys = linearize(build_model(params, terms="restoring"))
     wh = params.weight * params.h_cb
     wn, zeta = oscillation(sys, "roll")
-    assert wn == pytest.approx(np.sqrt(wh / params.Ixx), rel=1e-12) and abs(zeta) < 1e-12
+    assert wn == pytest.approx(np.sqrt(wh / params.Ixx), rel=FREQUENCY, abs=0)
+    assert abs(zeta) < FREQUENCY
     wn, zeta = oscillation(sys, "pitch")
-    assert wn == pytest.approx(np.sqrt(wh / params.Iyy), rel=1e-12) and abs(zeta) < 1e-12
+    assert wn == pytest.approx(np.sqrt(wh / params.Iyy), rel=FREQUENCY, abs=0)
+    assert abs(zeta) < FREQUENCY
     wn, zeta = oscillation(linearize(build_model(params, terms="full")), "roll")
-    assert zeta == pytest.approx(0.1, rel=1e-9)  # the default roll damping
+    assert zeta == pytest.approx(0.1, rel=ROLL_DAMPING, abs=0)  # the default roll damping
 
 
 def test_controllability_ranks() -> None:
@@ -93,14 +104,14 @@ def test_munk_moment_makes_cruise_unstable() -> None:
     model = build_model(terms="full")
     trim = trim_cruise(model, 1.0)
     found = modes(linearize(model, trim.state, trim.thrust))
-    unstable = [m for m in found if m.eigenvalue.real > 1e-9]
+    unstable = [m for m in found if m.eigenvalue.real > UNSTABLE]
     assert {m.motions[0] for m in unstable} == {"heave", "yaw"}  # heave-pitch, yaw-sway
     assert {"pitch"} <= {mo for m in unstable for mo in m.motions}
     # the yaw divergence grows with speed (the Munk moment is (A22 - A11) u v)
     fast = trim_cruise(model, 2.0)
     rates = [max(m.eigenvalue.real for m in modes(linearize(model, t.state, t.thrust)))
              for t in (trim, fast)]  # fmt: skip
-    assert rates[1] == pytest.approx(2 * rates[0], rel=1e-4)  # (|u| smoothed over 1 cm/s)
+    assert rates[1] == pytest.approx(2 * rates[0], rel=RATE_SCALING, abs=0)
 
 
 def test_observability() -> None:
