@@ -1,0 +1,115 @@
+"""``uv-casadi cases``: the paper's three thrust cases (section 6.2) in each model."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Sequence
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import SimulationError
+from .common import EXIT_OK, Command, NumericalFailureError, UsageError, thrust_label
+from .output import print_json, sidecar_record, write_with_sidecar
+from .parser import CASE_MODELS
+from .vehicle import model_from_args, params_from_args
+
+__all__ = ["COMMAND", "execute", "flags"]
+
+FLAGS = {
+    "dt": "--dt",
+    "t_final": "--t-final",
+    "compiled": "--no-compile",
+    "terms": "--model",
+    "kinematics": "--kinematics",
+}
+"""The arguments of :func:`~uv_casadi.simulation.runner.simulate` and
+:func:`~uv_casadi.model.vehicle.build_model` -> their flags."""
+
+
+def flags(args: argparse.Namespace) -> dict[str, str]:
+    """:data:`FLAGS` (``cases`` has no ``--terms``: each model is a ``--model``)."""
+    return dict(FLAGS)
+
+
+def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """Simulate every case in every model, write the CSVs and figures, print the table."""
+    from ..plotting import plot_comparison
+    from ..simulation.runner import PAPER_CASES, simulate
+
+    out_dir = Path(args.out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError.for_flag("--out-dir", f"{out_dir} exists and is not a folder")
+    presets = args.model or list(CASE_MODELS)
+    params = params_from_args(args)
+    models = {preset: model_from_args(args, preset, params) for preset in presets}
+    compiled = False if args.no_compile else None
+    rows = []
+    t0 = time.perf_counter()
+    by_case: dict[str, dict[str, Any]] = {case: {} for case in PAPER_CASES}
+    for preset, model in models.items():
+        for case, thrust in PAPER_CASES.items():
+            try:
+                traj = simulate(model, thrust, t_final=args.t_final, dt=args.dt, compiled=compiled)
+            except SimulationError as exc:
+                raise NumericalFailureError(f"{case} {preset}: {exc}", time=exc.time) from None
+            out_dir.mkdir(parents=True, exist_ok=True)  # after the first run checked the input
+            stem = out_dir / f"{case}_{preset}"
+            integrator = {k: v for k, v in traj.meta["integrator"].items() if k != "wall_time_s"}
+            record = sidecar_record(
+                argv,
+                model,
+                integrator=integrator,
+                case={"name": case, "thrust": list(thrust), "section": "6.2"},
+            )
+            title = f"{case} {thrust_label(thrust)}, {model.name} model"
+            files = [write_with_sidecar(f"{stem}.csv", traj.to_csv, record)]
+            if not args.no_plot:
+                plot = partial(traj.plot, title=title)
+                files.append(write_with_sidecar(f"{stem}.png", plot, record))
+            rows.append(
+                {"case": case, "model": preset, "thrust": list(thrust), **traj.summary(),
+                 "files": files}
+            )  # fmt: skip
+            by_case[case][preset] = traj
+    if len(presets) > 1 and not args.no_plot:
+        for case, trajs in by_case.items():
+            title = f"{case} {thrust_label(PAPER_CASES[case])}: {', '.join(trajs)} models"
+            record = sidecar_record(argv, case=case, models=list(trajs))
+            write_with_sidecar(
+                out_dir / f"{case}_compare.png",
+                partial(plot_comparison, trajs, title=title),
+                record,
+            )
+    elapsed = time.perf_counter() - t0
+    if args.json:
+        print_json({"status": "ok", "command": "cases", "runs": rows, "elapsed_s": elapsed})
+        return EXIT_OK
+    _print_table(args, rows, out_dir)
+    return EXIT_OK
+
+
+def _print_table(args: argparse.Namespace, rows: list[dict[str, Any]], out_dir: Path) -> None:
+    print(f"The paper's thrust cases (section 6.2), {args.t_final:g} s, dt = {args.dt:g} s")
+    head = (
+        f"{'case':6s} {'model':10s} {'thrust (N)':18s} {'x (m)':>9s} {'y (m)':>9s} "
+        f"{'z (m)':>9s} {'roll':>8s} {'pitch':>8s} {'yaw':>8s} {'speed (m/s)':>12s}"
+    )
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        x, y, z = r["position"]
+        roll, pitch, yaw = np.degrees(r["attitude"])
+        print(
+            f"{r['case']:6s} {r['model']:10s} {thrust_label(r['thrust'])[:-2]:18s} "
+            f"{x:9.2f} {y:9.2f} {z:9.2f} {roll:8.2f} {pitch:8.2f} {yaw:8.2f} {r['speed']:12.3f}"
+        )
+    print("(angles in degrees, wrapped to (-180, 180]; z is down)")
+    print(f"wrote {len(rows)} CSV{'s' if len(rows) != 1 else ''} "
+          f"{'' if args.no_plot else 'and figures '}to {out_dir}/")  # fmt: skip
+
+
+COMMAND = Command(execute=execute, flags=flags)
