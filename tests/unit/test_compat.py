@@ -1,7 +1,8 @@
 """Old module paths (version 0.1's flat layout): they warn and are the very new modules.
 
 The imports run in one fresh interpreter, where no old path has been imported
-yet (an import that is already done does not warn again).
+yet (an import that is already done does not warn again), started in the
+background when this file is collected.
 """
 
 from __future__ import annotations
@@ -61,17 +62,22 @@ print(json.dumps(report))
 """
 
 
+# Started when pytest imports this file (collection), so the interpreter, which must import
+# every new module (python-control among them, ~1 s), runs beside the other tests; the
+# fixture only collects its answer.
+_PROBE = subprocess.Popen(
+    [sys.executable, "-c", PROBE, json.dumps(OLD_TO_NEW)],
+    stdout=subprocess.PIPE,
+    stderr=subprocess.PIPE,
+    text=True,
+)
+
+
 @pytest.fixture(scope="module")
 def report() -> dict[str, object]:
-    proc = subprocess.run(
-        [sys.executable, "-c", PROBE, json.dumps(OLD_TO_NEW)],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=120,
-    )
-    assert proc.returncode == 0, proc.stderr
-    result: dict[str, object] = json.loads(proc.stdout)
+    out, err = _PROBE.communicate(timeout=120)
+    assert _PROBE.returncode == 0, err
+    result: dict[str, object] = json.loads(out)
     return result
 
 
