@@ -45,7 +45,7 @@ for old, new in old_to_new.items():
         "name": module.__name__,
         "warnings": [
             [w.category.__name__, str(w.message)]
-            for w in caught if issubclass(w.category, DeprecationWarning)
+            for w in caught if f"uv_casadi.{old}" in str(w.message)  # ours, not third parties'
         ],
     }
 # the statement forms resolve through the same finder
