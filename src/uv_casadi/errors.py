@@ -107,6 +107,19 @@ class SimulationError(UvCasadiError, RuntimeError):
         self.step = int(step)
         self.trajectory: Any = None
 
+    def __reduce__(self) -> tuple[Any, ...]:  # picklable across processes, with its partial run
+        return (
+            _rebuild_simulation_error,
+            (type(self), str(self), self.time, self.step),
+            {"trajectory": self.trajectory},
+        )
+
+
+def _rebuild_simulation_error(
+    cls: type[SimulationError], message: str, time: float, step: int
+) -> SimulationError:
+    return cls(message, time=time, step=step)
+
 
 class NonFiniteStateError(SimulationError):
     """The state became NaN or infinite."""

@@ -114,14 +114,19 @@ def read_csv_table(
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise InputError(argument, f"{p}: cannot read it ({exc.strerror or exc})") from None
-    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    # keep each line's number in the file for messages (comments and blanks are skipped)
+    lines = [
+        (i, ln)
+        for i, ln in enumerate(text.splitlines(), start=1)
+        if ln.strip() and not ln.lstrip().startswith("#")
+    ]
     if not lines:
         raise InputError(argument, f"{p}: is empty")
-    header = [h.strip() for h in lines[0].split(",")]
+    header = [h.strip() for h in lines[0][1].split(",")]
     if len(set(header)) != len(header):
         raise InputError(argument, f"{p}: has duplicate column names in its header")
     rows = []
-    for i, ln in enumerate(lines[1:], start=2):
+    for i, ln in lines[1:]:
         cells = ln.split(",")
         if len(cells) != len(header):
             raise InputError(

@@ -61,7 +61,7 @@ def check_number(
     sign = "positive " if positive else "non-negative " if non_negative else ""
     fin = "finite " if finite else ""
     expected = f"must be a {sign}{fin}number{_unit(unit)}"
-    if isinstance(value, (bool, str, bytes)):
+    if isinstance(value, (bool, np.bool_, str, bytes, complex, np.complexfloating)):
         raise InputError(name, f"{expected}, got {value!r}")
     try:
         v = float(value)
@@ -132,10 +132,25 @@ def check_vector(
     fin = "finite " if finite else ""
     desc = f" {what}" if what else ""
     expected = f"must be {count} {kind}{fin}numbers{desc}{_unit(unit)}"
-    if isinstance(value, (str, bytes, bool)):
+    if isinstance(value, (str, bytes, bool, np.bool_)):
         raise InputError(name, f"{expected}, got {value!r}")
     try:
-        arr = np.array(value, dtype=float).reshape(-1)
+        raw = np.asarray(value)
+    except (TypeError, ValueError):
+        raise InputError(name, f"{expected}, got {value!r}") from None
+    if raw.dtype.kind not in "iuf":  # booleans, complex numbers, strings, objects
+        try:  # an object array of plain numbers (a list mixing ints and floats) is fine
+            ok = raw.dtype.kind == "O" and all(
+                isinstance(v, (int, float, np.integer, np.floating))
+                and not isinstance(v, (bool, np.bool_))
+                for v in raw.reshape(-1)
+            )
+        except TypeError:
+            ok = False
+        if not ok:
+            raise InputError(name, f"{expected}, got {value!r}")
+    try:
+        arr = np.array(raw, dtype=float).reshape(-1)
     except (TypeError, ValueError):
         raise InputError(name, f"{expected}, got {value!r}") from None
     if broadcast and arr.size == 1 and len(sizes) == 1:
