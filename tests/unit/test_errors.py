@@ -28,6 +28,7 @@ BUILTIN_BASE: dict[type[UvCasadiError], type[Exception]] = {
     EulerSingularityError: RuntimeError,
     CompilationError: RuntimeError,
 }
+
 PROTOCOLS = range(2, pickle.HIGHEST_PROTOCOL + 1)
 
 
@@ -115,3 +116,11 @@ def test_compilation_error_is_caught_as_a_runtime_error() -> None:
         raise CompilationError("no C compiler found (set CC, or install gcc)")
     back = pickle.loads(pickle.dumps(CompilationError("cc failed: x.c:1: error")))
     assert type(back) is CompilationError and str(back) == "cc failed: x.c:1: error"
+
+
+@pytest.mark.parametrize("error", [SimulationError, NonFiniteStateError, EulerSingularityError])
+def test_simulation_errors_pickle_round_trip(error: type[SimulationError]) -> None:
+    err = error("stopped at t = 0.25 s", time=0.25, step=25)
+    back = pickle.loads(pickle.dumps(err))
+    assert type(back) is error
+    assert (str(back), back.time, back.step) == (str(err), 0.25, 25)

@@ -190,3 +190,17 @@ def test_unreadable_file(tmp_path: Path, where: str) -> None:
         read_csv_table(path)
     assert info.value.argument == "path"  # the default name of the argument
     assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("text", "line"),
+    [
+        ("# thrust of case 2\n\nt,f1\n0,1\n0.5\n", 5),
+        ("t,f1\n# a note\n0,abc\n", 3),
+    ],
+)
+def test_errors_give_the_line_number_in_the_file(tmp_path: Path, text: str, line: int) -> None:
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(InputError, match=rf"\bline {line}\b"):
+        read_csv_table(path)

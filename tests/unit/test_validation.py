@@ -7,6 +7,7 @@ message starts with that name and shows what came.
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import numpy as np
@@ -24,6 +25,7 @@ from uv_casadi.validation import (
 )
 
 NOT_NUMBERS: list[Any] = [True, False, "1.0", b"1", None, [1.0], {"v": 1.0}, 1j, object()]
+
 NON_FINITE = [math.nan, math.inf, -math.inf, np.float64("nan")]
 
 
@@ -198,3 +200,28 @@ def test_instance() -> None:
     err = refused("level", lambda: check_instance("level", "1", (int, float)))
     assert "int or float" in str(err) and str(err).endswith("got str")
     check_instance("level", 1.5, (int, float))
+
+
+@pytest.mark.parametrize("value", [np.True_, np.False_], ids=repr)
+def test_number_refuses_numpy_booleans(value: Any) -> None:
+    with pytest.raises(InputError) as info:
+        check_number("dt", value)
+    assert info.value.argument == "dt"
+
+
+@pytest.mark.parametrize(
+    "value", [[True, False, True, True], np.array([True, False, True, True])], ids=repr
+)
+def test_vector_refuses_booleans(value: Any) -> None:
+    with pytest.raises(InputError) as info:
+        check_vector("thrust", value, 4)
+    assert info.value.argument == "thrust"
+
+
+def test_vector_refuses_complex_entries() -> None:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with pytest.raises(InputError) as info:
+            check_vector("thrust", np.array([1 + 2j, 0.0, 0.0, 0.0]), 4)
+    assert info.value.argument == "thrust"
+    assert caught == []  # a clean refusal, not numpy's ComplexWarning

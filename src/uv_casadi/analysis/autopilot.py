@@ -26,6 +26,7 @@ import numpy as np
 
 from ..errors import InfeasibleRequestError, InputError
 from ..model.vehicle import EULER_STATE_NAMES, VehicleModel
+from ..simulation.results import Trajectory
 from ..validation import check_instance, check_number, check_vector
 from .linearisation import _krylov_basis, linearize
 from .trim import TrimResult, trim_cruise
@@ -175,7 +176,7 @@ def depth_heading_manoeuvre(
     t_final: float = 40.0,
     dt: float = 0.01,
     **design: object,
-) -> tuple[Autopilot, object]:
+) -> tuple[Autopilot, Trajectory]:
     """Design the autopilot at ``speed`` and run a depth and heading change from cruise.
 
     Returns the autopilot and the closed-loop :class:`~uv_casadi.results.Trajectory`
