@@ -128,7 +128,9 @@ def design_autopilot(
         raise InputError("thrust_limits", f"must be (min, max) with min < max, got {thrust_limits}")
     trim = trim_cruise(model, speed)
     if not trim.success:
-        raise InputError("speed", f"= {speed:g} m/s: the vehicle cannot cruise there ({trim.message})")
+        raise InputError(
+            "speed", f"= {speed:g} m/s: the vehicle cannot cruise there ({trim.message})"
+        )
     sys = linearize(model, trim.state, trim.thrust)
     names = [str(s) for s in sys.state_labels]
     idx = [names.index(s) for s in REGULATED]
