@@ -213,15 +213,21 @@ def usage_error(
     return UsageError(str(exc))
 
 
-_ARGPARSE_ARGUMENT = re.compile(r"^argument ([^:\s]+)")
+_ARGPARSE_FLAG = re.compile(
+    r"^(?:argument |the following arguments are required: |one of the arguments "
+    r"|unrecognized arguments: )([^:,\s]+)"
+)
 
 
 def argparse_usage_error(message: str) -> UsageError:
     """An error of :mod:`argparse` (``argument --dt: invalid float value: 'abc'``).
 
-    Its flag is read from argparse's documented ``argument <flags>:`` prefix.
+    Its flag (the first, when it names several) is read from the start of
+    argparse's message: ``argument --dt:``, ``the following arguments are
+    required: --target``, ``one of the arguments --thrust --thrust-file is
+    required``, ``unrecognized arguments: --bogus``.
     """
-    found = _ARGPARSE_ARGUMENT.match(message)
+    found = _ARGPARSE_FLAG.match(message)
     flag = found.group(1).split("/")[0] if found else None
     return UsageError(message, argument=flag)
 

@@ -71,7 +71,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         When the planner refuses the request, or finds no plan (exit 3,
         nothing written).
     """
-    from ..ocp.planner import Planner
+    from ..ocp import Planner
 
     target = state_from_degrees("--target", args.target, (6,))
     start = state_from_degrees("--start", args.start, (6, 12)) if args.start else None

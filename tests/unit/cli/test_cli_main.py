@@ -1,0 +1,59 @@
+"""main() and run(): the exit codes, the error reports, one real subprocess."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from cli_run import run
+
+from uv_casadi.cli import main
+from uv_casadi.cli.main import COMMANDS
+from uv_casadi.cli.parser import build_command_line
+
+
+def test_every_subcommand_has_its_module() -> None:
+    assert list(COMMANDS) == list(build_command_line().commands)
+
+
+def test_bad_input_exits_2_with_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(capsys, "frobnicate")
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and "frobnicate" in err and "Traceback" not in err
+
+
+def test_main_reads_sys_argv(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(sys, "argv", ["uv-casadi", "simulate", "--thrust", "1,2,3"])
+    assert main() == 2
+    assert "--thrust" in capsys.readouterr().err
+
+
+def test_an_interrupt_exits_130(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import uv_casadi.model.paramfile
+
+    def interrupted(*args: object) -> str:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(uv_casadi.model.paramfile, "params_to_toml", interrupted)
+    code, _, err = run(capsys, "params")
+    assert code == 130 and err == "uv-casadi: interrupted\n"
+
+
+def test_real_subprocess(tmp_path: Path) -> None:
+    exe = Path(sys.executable).with_name("uv-casadi")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "uv_casadi"]
+    ok = subprocess.run([*cmd, "simulate", "--thrust", "14,21,33,22", "--json"],
+                        capture_output=True, text=True, cwd=tmp_path)  # fmt: skip
+    assert ok.returncode == 0, ok.stderr
+    assert json.loads(ok.stdout)["steps"] == 2000
+    bad = subprocess.run([*cmd, "simulate", "--thrust", "1,2,3", "--json"],
+                         capture_output=True, text=True)  # fmt: skip
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "Traceback" not in bad.stderr
+    assert json.loads(bad.stdout)["argument"] == "--thrust"
