@@ -43,7 +43,7 @@ import numpy as np
 from scipy.linalg.lapack import dgbtrf as _gbtrf
 from scipy.linalg.lapack import dgbtrs as _gbtrs
 
-__all__ = ["CorrectorResult", "NewtonCorrector"]
+__all__ = ["CorrectorResult", "NewtonCorrector", "NotBandedError"]
 
 REGULARISATION = 1e-10
 """Diagonal added (negative) to the multipliers' block of the KKT matrix."""
@@ -59,6 +59,20 @@ DIVERGENCE = 10.0
 
 MAX_BANDWIDTH = 200
 """Beyond this half-bandwidth (e.g. a free final time couples every stage) there is no corrector."""
+
+
+class NotBandedError(ValueError):
+    """The KKT matrix, ordered stage by stage, is wider than :data:`MAX_BANDWIDTH`.
+
+    Attributes
+    ----------
+    bandwidth : int
+        Its half-bandwidth.
+    """
+
+    def __init__(self, bandwidth: int) -> None:
+        super().__init__(f"KKT half-bandwidth {bandwidth} exceeds {MAX_BANDWIDTH}")
+        self.bandwidth = bandwidth
 
 
 @dataclass
@@ -157,9 +171,11 @@ class NewtonCorrector:
 
     Raises
     ------
-    ValueError
+    NotBandedError
         When the KKT matrix is not banded enough for the corrector (see
         :data:`MAX_BANDWIDTH`); :meth:`try_build` returns None instead.
+    ValueError
+        When a constraint depends on no decision variable.
     """
 
     def __init__(
@@ -219,7 +235,7 @@ class NewtonCorrector:
         self.kl = int(max(np.max(pr - pc), 0))
         self.ku = int(max(np.max(pc - pr), 0))
         if max(self.kl, self.ku) > MAX_BANDWIDTH:
-            raise ValueError(f"KKT half-bandwidth {max(self.kl, self.ku)} exceeds {MAX_BANDWIDTH}")
+            raise NotBandedError(max(self.kl, self.ku))
         self._n = n
         self._kkt_rows = rows  # unknown index of each KKT entry's row
         # LAPACK band storage (gbtrf), (2 kl + ku + 1, n) in Fortran order: entry
@@ -233,11 +249,22 @@ class NewtonCorrector:
                                     n_hraw + np.arange(jr.size)])  # fmt: skip
 
     @classmethod
-    def try_build(cls, *args: Any) -> NewtonCorrector | None:
-        """The corrector, or None where the problem is not banded enough."""
+    def try_build(
+        cls,
+        grad: ca.Function,
+        jac_g: ca.Function,
+        hess_l: ca.Function,
+        stage_of_variable: np.ndarray,
+        lbg: np.ndarray,
+        ubg: np.ndarray,
+        lbx: np.ndarray,
+        ubx: np.ndarray,
+    ) -> NewtonCorrector | None:
+        """The corrector, or None where the KKT matrix is not banded enough
+        (:class:`NotBandedError`); any other error propagates."""
         try:
-            return cls(*args)
-        except ValueError:
+            return cls(grad, jac_g, hess_l, stage_of_variable, lbg, ubg, lbx, ubx)
+        except NotBandedError:
             return None
 
     def solve(
