@@ -11,7 +11,7 @@ The ``restoring`` model at rest at the origin to x = 10, y = 5, z = 2 m, yaw
   FATROP on the compiled NLP (``solver="fatrop", compiled=True``), cold and
   re-solved for a new target from a warm start: by the warm-started solver
   (``warm_newton`` off) and by the Newton corrector (the default,
-  :mod:`uv_casadi.corrector`).
+  :mod:`uv_casadi.ocp.corrector`).
 
 The paths are timed in interleaved rounds (the machine is shared and noisy)
 and each row is the best of its rounds; ratios are to the plain Opti solve.
@@ -113,6 +113,15 @@ def main(argv: list[str] | None = None) -> int:
     load_fatrop = time.perf_counter() - t0
     assert again.compiled_library == fatrop.compiled_library
 
+    # the warm-started solver without the Newton corrector: a planner of its own each
+    # (options are fixed at construction; the compiled one loads from the cache)
+    no_newton = {
+        "ipopt": Planner(euler, intervals=N, t_final=T_END, substeps=1, warm_newton=False),
+        "fatrop": Planner(euler, intervals=N, t_final=T_END, substeps=1, solver="fatrop",
+                          compiled=True, warm_newton=False),
+    }  # fmt: skip
+    for planner in no_newton.values():
+        planner.build()
     ref = {"ipopt": ipopt.solve(TARGET), "fatrop": fatrop.solve(TARGET)}
 
     def plain() -> tuple[int, float]:
@@ -120,11 +129,12 @@ def main(argv: list[str] | None = None) -> int:
         return int(opti.stats()["iter_count"]), float(sol.value(opti.f))
 
     def solve(planner: Planner, target: np.ndarray, warm: str) -> Callable[[], tuple[int, float]]:
+        runner = no_newton[planner.solver] if warm == "solver" else planner
+
         def run() -> tuple[int, float]:
-            planner.warm_newton = warm == "newton"
-            res = planner.solve(target, warm_start=ref[planner.solver_name] if warm else None)
+            res = runner.solve(target, warm_start=ref[planner.solver] if warm else None)
             assert res.success, res.message
-            assert res.method == (warm if warm == "newton" else planner.solver_name)
+            assert res.method == (warm if warm == "newton" else planner.solver)
             return res.iterations, res.cost
 
         return run
