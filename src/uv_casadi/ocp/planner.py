@@ -322,12 +322,30 @@ class Planner:
         obstacles: Any = (),
         waypoints: Any = (),
     ) -> PlanRequest:
-        """A request checked against this planner's structure (see :meth:`solve`).
+        """A request checked against this planner's structure.
+
+        Parameters
+        ----------
+        target : 6 floats
+            Target pose [x, y, z, phi, theta, psi] (m, rad).
+        x0 : 6 or 12 floats, optional
+            Start: a pose at rest, or a full state (m, rad, m/s, rad/s); at
+            rest at the origin by default.
+        obstacles : sequence of (x, y, z, r), optional
+            As many spheres as the planner was built for (m).
+        waypoints : sequence of (x, y, z), optional
+            One position per waypoint fraction (m).
+
+        Returns
+        -------
+        PlanRequest
+            ``x0`` (12,), ``target`` (6,), ``obstacles`` (k, 4), ``waypoints``
+            (j, 3), and the NLP's ``parameters``.
 
         Raises
         ------
         InputError
-            On malformed arguments.
+            On malformed arguments, named.
         """
         return PlanRequest.create(self.options, target, x0, obstacles, waypoints)
 
@@ -616,6 +634,15 @@ def planner_for(model: VehicleModel, **options: Any) -> Planner:
     model : VehicleModel
     **options
         Keyword arguments of :class:`Planner`.
+
+    Returns
+    -------
+    Planner
+
+    Raises
+    ------
+    InputError
+        On a bad model or option, named.
     """
     check_instance("model", model, VehicleModel, "build one with build_model")
     opts = PlanOptions(**options)
