@@ -56,6 +56,8 @@ SCHEMA: tuple[_Key, ...] = (
     _Key("thrusters", "thrust_max", "thrust_max", "bounds", "N per thruster (inf: no bound)"),
     _Key("thrusters", "time_constant", "thruster_time_constant", "float",
          "s, first-order lag of the actual thrust; 0 = none"),
+    _Key("thrusters", "gain", "thrust_gain", "vecn", "-, delivered = gain x commanded + offset"),
+    _Key("thrusters", "offset", "thrust_offset", "vecn", "N, per thruster"),
     _Key("hydrodynamics", "added_mass", "added_mass", "estimate6",
          'kg, kg, kg, kg m^2 x3: diag of M_A, or "spheroid" (Lamb k-factors)'),
     _Key("hydrodynamics", "cd_axial", "cd_axial", "float", "-, axial drag on pi r^2"),
@@ -104,7 +106,7 @@ def params_to_toml(params: VehicleParams | None = None) -> str:
             value = getattr(p, k.field)
             if k.kind in ("float", "int"):
                 text = str(value) if k.kind == "int" else _fmt(value)
-            elif k.kind == "vec3":
+            elif k.kind in ("vec3", "vecn"):
                 text = _fmt_list(value)
             elif k.kind == "bounds":
                 lo, hi = p.thrust_bounds
@@ -249,7 +251,7 @@ def _convert(spec: _Key, name: str, value: Any) -> Any:
         return _number(name, value)
     if spec.kind in ("vec3", "cb"):
         return _numbers(name, value, 3)
-    if spec.kind == "bounds":
+    if spec.kind in ("bounds", "vecn"):
         return _numbers(name, value, None)
     if spec.kind == "buoyancy":
         if value == "neutral":

@@ -216,6 +216,11 @@ class VehicleParams:
         Time constant (s) of a first-order lag from commanded to actual
         thrust; 0 (default) means none.  When positive, the actual thrusts
         are added to the model's state.
+    thrust_gain, thrust_offset : float or sequence of float
+        Per-thruster gain (-) and offset (N) between the commanded and the
+        delivered thrust, ``gain * commanded + offset``, applied before the
+        saturation and the lag.  A single number applies to every thruster.
+        Defaults 1 and 0 (the thrusters deliver what is commanded).
     added_mass : 6 floats or None
         Diagonal of the added-mass matrix M_A = -diag(X_udot, Y_vdot, Z_wdot,
         K_pdot, M_qdot, N_rdot) (kg, kg m^2).  ``None`` (default): the prolate
@@ -273,6 +278,8 @@ class VehicleParams:
     thrust_min: float | tuple[float, ...] | None = None
     thrust_max: float | tuple[float, ...] | None = None
     thruster_time_constant: float = 0.0
+    thrust_gain: float | tuple[float, ...] = 1.0
+    thrust_offset: float | tuple[float, ...] = 0.0
     added_mass: tuple[float, ...] | None = None
     cd_axial: float = CD_AXIAL_DEFAULT
     cd_crossflow: float = CD_CROSSFLOW_DEFAULT
@@ -320,6 +327,11 @@ class VehicleParams:
                 unbounded = -np.inf if name == "thrust_min" else np.inf
                 # no bound at all is None, however it was written
                 object.__setattr__(self, name, None if all(v == unbounded for v in vec) else vec)
+        for name in ("thrust_gain", "thrust_offset"):
+            vec = _as_vector(f"VehicleParams.{name}", getattr(self, name), n_thr, signed=True)
+            if not np.all(np.isfinite(vec)):
+                raise InputError(f"VehicleParams.{name}", f"must be finite, got {vec}")
+            object.__setattr__(self, name, vec)
         lo, hi = self.thrust_bounds
         if np.any(lo > hi):
             raise InputError(
@@ -412,6 +424,30 @@ class VehicleParams:
             * math.sqrt(wh * (self.Ixx + self.added_mass_diagonal[3]))
         )
         return np.array([0.0, 0.0, 0.0, k_p, 0.0, 0.0])
+
+    def to_vector(self) -> np.ndarray:
+        """The vehicle's numbers as the vector ``p`` of the model Functions.
+
+        Order, names and units: :func:`uv_casadi.model.parameter_layout`
+        (``uv-casadi params --vector`` prints them).  Estimates (added mass,
+        roll damping, neutral buoyancy, ...) enter as the numbers they stand
+        for.  Shape (``parameter_layout(n_thrusters).size``,).
+        """
+        from .vector import params_to_vector
+
+        return params_to_vector(self)
+
+    @classmethod
+    def from_vector(cls, p: Any, like: VehicleParams | None = None) -> VehicleParams:
+        """The vehicle of a vector ``p`` (see :func:`uv_casadi.model.vector.params_from_vector`).
+
+        ``like`` gives what ``p`` does not hold (``strip_points``, the thruster
+        count); every estimate comes back explicit, so ``from_vector(p).to_vector()``
+        equals ``p``.
+        """
+        from .vector import params_from_vector
+
+        return params_from_vector(p, like)
 
     def replace(self, **changes: Any) -> VehicleParams:
         """A copy with some fields changed (validated again)."""

@@ -19,16 +19,15 @@ named :class:`casadi.Function` objects it exposes.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from ..caching import BoundedCache
 from ..errors import InputError
 from ..validation import check_choice, check_instance
-from .hydrodynamics import hull_strips
 from .kinematics import (
     euler_rate_matrix,
     euler_to_quaternion,
@@ -38,7 +37,9 @@ from .kinematics import (
     rotation_to_euler,
     skew,
 )
+from .numbers import DerivedNumbers, ModelStructure
 from .params import VehicleParams
+from .vector import parameter_layout
 
 __all__ = [
     "EULER_STATE_NAMES",
@@ -59,20 +60,26 @@ QUATERNION_STATE_NAMES: tuple[str, ...] = (
 KINEMATICS: tuple[str, ...] = ("euler", "quaternion")
 
 
-def restoring_vector(params: VehicleParams, rotation: Any) -> Any:
+def restoring_vector(params: VehicleParams | Any, rotation: Any) -> Any:
     """Restoring forces g(eta) (left-hand side), Fossen 2021 eq. 4.6; ERRATA.md point 4.
 
     ``g = -[f_g + f_b; r_g x f_g + r_b x f_b]`` with the weight
     ``f_g = R^T [0, 0, W]`` and buoyancy ``f_b = -R^T [0, 0, B]`` in the body
     frame.  For CG at the origin, CB at (0, 0, -h) and W = B this is eq. 11,
     ``[0, 0, 0, W h c(theta) s(phi), W h s(theta), 0]``.
+
+    Parameters
+    ----------
+    params : VehicleParams or DerivedNumbers
+        The vehicle (its numbers), or the derived numbers of a structure
+        (symbolic, as the model builds it).
+    rotation : casadi expression (3, 3)
+        R(Theta), body to NED.
     """
-    p = params
+    d = _derived_of(params)
     down = rotation.T @ ca.DM([0.0, 0.0, 1.0])  # NED z axis in the body frame
-    net = p.weight - p.buoyancy_force  # f_g + f_b = (W - B) down
-    arm = p.weight * np.asarray(p.r_g) - p.buoyancy_force * np.asarray(p.center_of_buoyancy)
-    # r_g x f_g + r_b x f_b = (W r_g - B r_b) x down
-    return -ca.vertcat(net * down, ca.cross(ca.DM(arm), down))
+    # f_g + f_b = (W - B) down;  r_g x f_g + r_b x f_b = (W r_g - B r_b) x down
+    return -ca.vertcat(d.net_weight * down, ca.cross(d.arm, down))
 
 
 def coriolis_matrix(mass: Any, nu: Any) -> Any:
@@ -99,7 +106,7 @@ LIFT_SMOOTHING = 0.01
 """Speed (m/s) over which |u| is smoothed in the body lift."""
 
 
-def damping_vector(params: VehicleParams, nu_r: Any) -> Any:
+def damping_vector(params: VehicleParams | Any, nu_r: Any) -> Any:
     """Damping D(nu_r) nu_r (left-hand side), linear plus quadratic.
 
     * linear: ``damping_linear`` times nu_r, DOF by DOF;
@@ -108,32 +115,37 @@ def damping_vector(params: VehicleParams, nu_r: Any) -> Any:
       the same in heave, with v(x) = v_r + x r, w(x) = w_r - x q, integrated
       over x in [-L/2, L/2] by Gauss-Legendre on each half hull, with the yaw
       moment x Y and pitch moment -x Z it makes
-      (:func:`uv_casadi.hydrodynamics.hull_strips`);
+      (:func:`uv_casadi.model.hydrodynamics.hull_strips`);
     * body lift of the hull at an angle of attack, 1/2 rho d^2 c_L |u_r| times
       the cross-flow velocity at the centre of pressure (v_r + x_s r in sway,
       w_r - x_s q in heave), acting there, at x_s = x_cp sign(u_r): the centre
       of pressure moves to the downstream end when the vehicle goes backwards
-      (see :data:`uv_casadi.hydrodynamics.CL_BODY_DEFAULT`).  It only
+      (see :data:`uv_casadi.model.hydrodynamics.CL_BODY_DEFAULT`).  It only
       dissipates energy.
+
+    Parameters
+    ----------
+    params : VehicleParams or DerivedNumbers
+        The vehicle, or the derived numbers of a structure.
+    nu_r : casadi expression (6,)
+        Velocity relative to the water [u, v, w, p, q, r] (m/s, rad/s).
     """
-    p = params
-    u, v, w, pr, q, r = (nu_r[i] for i in range(6))
-    lin = ca.DM(p.linear_damping) * nu_r
-    x_axial = p.axial_drag_coefficient * ca.fabs(u) * u
-    xs, ws = hull_strips(p.length, p.strip_points)
-    coef = 0.5 * p.rho * p.cd_crossflow * 2 * p.hull_radius
+    d = _derived_of(params)
+    u, v, w, q, r = nu_r[0], nu_r[1], nu_r[2], nu_r[4], nu_r[5]
+    lin = d.damping_linear * nu_r
+    x_axial = d.axial * ca.fabs(u) * u
     y_c = z_c = m_c = n_c = 0
-    for x_k, w_k in zip(xs, ws, strict=True):
+    for k in range(d.strip_x.numel()):
+        x_k, c_k = d.strip_x[k], d.strip_c[k]
         vl = v + x_k * r
         wl = w - x_k * q
-        dy = coef * w_k * ca.fabs(vl) * vl  # drag force on the strip is -dy
-        dz = coef * w_k * ca.fabs(wl) * wl
+        dy = c_k * ca.fabs(vl) * vl  # drag force on the strip is -dy
+        dz = c_k * ca.fabs(wl) * wl
         y_c += dy
         z_c += dz
         n_c += x_k * dy
         m_c -= x_k * dz
-    lift = 0.5 * p.rho * (2 * p.hull_radius) ** 2 * p.cl_body
-    x_cp = p.body_lift_position
+    lift, x_cp = d.lift, d.x_cp
     # the lift opposes the cross-flow at the centre of pressure x_s = x_cp sign(u):
     # Y = c |u| (v + x_s r), N = x_s Y, and alike in heave, so it only dissipates
     # (|u| smoothed over 1 cm/s: the body lift then stays twice differentiable at u = 0,
@@ -144,7 +156,6 @@ def damping_vector(params: VehicleParams, nu_r: Any) -> Any:
     z_c += lift * (speed * w - x_cp * u * q)
     m_c += lift * (-x_cp * u * w + x_cp**2 * speed * q)
     quad = ca.vertcat(x_axial, y_c, z_c, 0, m_c, n_c)
-    del pr
     return lin + quad
 
 
@@ -196,20 +207,227 @@ def resolve_terms(terms: str | Sequence[str]) -> tuple[str | None, tuple[str, ..
     return preset, ordered
 
 
-def _rigid_body_mass(params: VehicleParams) -> np.ndarray:
-    """Rigid-body mass matrix M_RB about the body origin (Fossen 2021 eq. 3.44).
+def _derived_of(params: VehicleParams | Any) -> Any:
+    """The derived numbers of a vehicle (numeric), or the symbolic ones passed through."""
+    if isinstance(params, VehicleParams):
+        model = build_model(params, terms="ideal")  # the terms do not change these numbers
+        return model.derived_numbers
+    return params
 
-    ``[[m I, -m S(r_g)], [m S(r_g), I_g - m S(r_g)^2]]``; diag(m, m, m, Ixx,
-    Iyy, Izz) for the CG at the origin (ERRATA.md point 6).
+
+def structure_of(params: VehicleParams, terms: Sequence[str], kinematics: str) -> ModelStructure:
+    """The structure of a model (see :class:`~uv_casadi.model.numbers.ModelStructure`)."""
+    return ModelStructure(
+        terms=tuple(terms),
+        kinematics=kinematics,
+        n_thrusters=params.n_thrusters,
+        lag=params.thruster_time_constant > 0,
+        strip_points=params.strip_points,
+        cg_at_origin=all(v == 0.0 for v in params.r_g),
+    )
+
+
+class ParametricModel:
+    """The model Functions of one structure, with the parameter vector ``p`` as an input.
+
+    One object serves every vehicle of its structure (see
+    :mod:`uv_casadi.model.vector`): ``dynamics(state, thrust, p)``,
+    ``thrust_map(thrust, p)``, ``restoring_force(state, p)``,
+    ``actual_thrust(state, thrust, p)``, ``energy(state, p)``,
+    ``mass_matrix(p)``, ``thrust_matrix(p)``; and, the same for every vehicle,
+    ``to_euler_state``, ``from_euler_state``, ``project_state``.
+    ``derive_numbers(p) -> numbers`` computes what depends on ``p`` alone,
+    and ``dynamics_numbers(state, thrust, numbers)`` is the right-hand side
+    on those (the compiled rollout derives once per run, not per step).
+
+    Built by :func:`build_model` and kept per structure in :data:`STRUCTURES`.
     """
-    m = params.mass
-    s = np.array(ca.DM(skew(ca.DM(params.r_g))))
-    top = np.hstack([m * np.eye(3), -m * s])
-    bottom = np.hstack([m * s, params.inertia_matrix() - m * s @ s])
-    return np.vstack([top, bottom])
+
+    def __init__(self, structure: ModelStructure) -> None:
+        self.structure = structure
+        self.layout = parameter_layout(structure.n_thrusters)
+        terms = structure.terms
+        n_thr = structure.n_thrusters
+        euler = structure.kinematics == "euler"
+        names = EULER_STATE_NAMES if euler else QUATERNION_STATE_NAMES
+        n_pose = len(names)
+        if structure.lag:
+            names = names + tuple(f"f{i + 1}_actual" for i in range(n_thr))
+        self.state_names: tuple[str, ...] = names
+        self.derived = d = DerivedNumbers(structure)
+
+        state = ca.SX.sym("state", len(names))
+        thrust = ca.SX.sym("thrust", n_thr)
+        pos = state[0:3]
+        nu = state[n_pose - 6 : n_pose]
+        v_lin, omega = nu[0:3], nu[3:6]
+        if euler:
+            phi, theta, psi = state[3], state[4], state[5]
+            rot = rotation_from_euler(phi, theta, psi)
+            att_dot = euler_rate_matrix(phi, theta) @ omega
+        else:
+            quat = state[3:7]
+            rot = rotation_from_quaternion(quat)
+            att_dot = quaternion_rate_matrix(quat) @ omega
+
+        # thrust: gain and offset, saturation (+-inf: none), an optional first-order lag
+        commanded = ca.fmin(ca.fmax(d.gain * thrust + d.offset, d.thrust_min), d.thrust_max)
+        actual = state[n_pose:] if structure.lag else commanded
+        tau = d.thrust_matrix @ actual
+
+        added = "added_mass" in terms
+        if "current" in terms:
+            v_c = rot.T @ d.current  # the NED current seen in the body frame
+            nu_c = ca.vertcat(v_c, ca.DM.zeros(3))
+            nu_c_dot = ca.vertcat(-ca.cross(omega, v_c), ca.DM.zeros(3))  # it turns with the hull
+        else:
+            nu_c = ca.SX.zeros(6)
+            nu_c_dot = ca.SX.zeros(6)
+        nu_r = nu - nu_c
+        m_a = ca.diag(d.m_a)
+
+        # M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r + g = tau
+        lhs = ca.SX.zeros(6)
+        if "restoring" in terms:
+            lhs += restoring_vector(d, rot)
+        if "coriolis" in terms:
+            lhs += coriolis_matrix(d.m_rb, nu) @ nu
+            if added:
+                lhs += coriolis_matrix(m_a, nu_r) @ nu_r
+        if "damping" in terms:
+            lhs += damping_vector(d, nu_r)
+        rhs = tau - lhs
+        if added and "current" in terms:
+            rhs += m_a @ nu_c_dot
+        nu_dot = d.mass_inv @ rhs
+        parts = [rot @ v_lin, att_dot, nu_dot]
+        if structure.lag:
+            parts.append((commanded - actual) / d.time_constant)
+        state_dot = ca.vertcat(*parts)
+
+        numbers = d.symbol
+        p = ca.SX.sym("p", self.layout.size)
+        derived = d.function(p)
+
+        def with_p(
+            name: str, ins: list[Any], outs: list[Any], names_in: list[str], names_out: list[str]
+        ) -> tuple[ca.Function, ca.Function]:
+            on_numbers = ca.Function(
+                f"{name}_numbers", [*ins, numbers], outs, [*names_in, "numbers"], names_out
+            )
+            result: Any = on_numbers(*ins, derived)
+            outs_p: list[Any] = list(result) if isinstance(result, (list, tuple)) else [result]
+            on_p = ca.Function(name, [*ins, p], outs_p, [*names_in, "p"], names_out)
+            return on_numbers, on_p
+
+        self.dynamics_numbers, self.dynamics = with_p(
+            "dynamics", [state, thrust], [state_dot], ["state", "thrust"], ["state_dot"]
+        )
+        _, self.thrust_map = with_p(
+            "thrust_map", [thrust], [d.thrust_matrix @ thrust], ["thrust"], ["tau"]
+        )
+        _, self.restoring_force = with_p(
+            "restoring_force", [state], [restoring_vector(d, rot)], ["state"], ["g"]
+        )
+        _, self.actual_thrust = with_p(
+            "actual_thrust", [state, thrust], [actual], ["state", "thrust"], ["actual_thrust"]
+        )
+        kinetic = 0.5 * ca.dot(nu, d.mass @ nu)  # M = M_RB + M_A
+        potential: Any = ca.SX(0)
+        if "restoring" in terms:
+            down_of = ca.DM([0.0, 0.0, 1.0]).T
+            z_g = pos[2] + down_of @ rot @ d.r_g
+            z_b = pos[2] + down_of @ rot @ d.r_b
+            potential = -d.weight * z_g + d.buoyancy * z_b
+        _, self.energy = with_p("energy", [state], [kinetic + potential], ["state"], ["energy"])
+        _, self.mass_matrix = with_p("mass_matrix", [], [ca.densify(d.mass)], [], ["mass"])
+        _, self.thrust_matrix = with_p(
+            "thrust_matrix", [], [ca.densify(d.thrust_matrix)], [], ["thrust_matrix"]
+        )
+        self.derive_numbers = d.function
+
+        # conversions to and from the 12-vector [eta; nu]; thruster lag states
+        # start at zero (thrusters at rest) and are dropped on the way out
+        euler_sym = ca.SX.sym("euler_state", 12)
+        extra_zero = ca.DM.zeros(len(names) - n_pose)
+        if euler:
+            angles = state[3:6]
+            att_in = euler_sym[3:6]
+            projected = state
+        else:
+            quat = state[3:7]
+            unit = quat / ca.norm_2(quat)
+            angles = rotation_to_euler(rotation_from_quaternion(unit))
+            att_in = euler_to_quaternion(euler_sym[3], euler_sym[4], euler_sym[5])
+            projected = ca.vertcat(pos, unit, state[7:])
+        self.to_euler_state = ca.Function(
+            "to_euler_state", [state], [ca.vertcat(pos, angles, nu)], ["state"], ["euler_state"]
+        )
+        self.from_euler_state = ca.Function(
+            "from_euler_state",
+            [euler_sym],
+            [ca.vertcat(euler_sym[0:3], att_in, euler_sym[6:12], extra_zero)],
+            ["euler_state"],
+            ["state"],
+        )
+        self.project_state = ca.Function(
+            "project_state", [state], [projected], ["state"], ["projected"]
+        )
+        for fn in self.functions():
+            if fn.has_free():
+                raise RuntimeError(f"internal error: casadi Function {fn.name()} has free symbols")
+
+    def check(self, p: Any, name: str = "p") -> np.ndarray:
+        """``p`` as a float array, refused where it needs another structure.
+
+        A vector of the wrong length, with NaN, or with +-inf outside the
+        thrust bounds; a centre of gravity off the origin for a structure
+        built with it there; a lag time constant that is zero with a lag (or
+        positive without one): each is an :class:`InputError` naming ``name``.
+        """
+        arr = self.layout.check(p, name)
+        s = self.structure
+        if s.cg_at_origin and np.any(arr[self.layout.entry("rigid_body.r_g").slice] != 0):
+            raise InputError(
+                name,
+                "has the centre of gravity off the origin, but this model was built with it "
+                "at the origin (a diagonal mass matrix): build the model of "
+                "VehicleParams.from_vector(p)",
+            )
+        tau = float(arr[self.layout.entry("thrusters.time_constant").slice][0])
+        if (tau > 0) != s.lag:
+            raise InputError(
+                name,
+                f"has thrusters.time_constant = {tau:g} s, but this model was built "
+                f"{'with' if s.lag else 'without'} a thruster lag: build the model of "
+                "VehicleParams.from_vector(p)",
+            )
+        if tau < 0:
+            raise InputError(name, f"has a negative thrusters.time_constant, {tau:g} s")
+        return arr
+
+    def functions(self) -> list[ca.Function]:
+        """Every Function of the structure (for checks)."""
+        return [
+            self.dynamics, self.dynamics_numbers, self.thrust_map, self.restoring_force,
+            self.actual_thrust, self.energy, self.mass_matrix, self.thrust_matrix,
+            self.derive_numbers, self.to_euler_state, self.from_euler_state, self.project_state,
+        ]  # fmt: skip
 
 
-@dataclass(frozen=True, eq=False)
+STRUCTURES: BoundedCache[ParametricModel] = BoundedCache(32)
+"""The parametric models built in this process, by structure: at most 32."""
+
+
+def _bind(fn: ca.Function, p: np.ndarray) -> ca.Function:
+    """``fn`` with its last input ``p`` fixed to numbers (SX, constants folded)."""
+    names = fn.name_in()[:-1]
+    ins = [ca.SX.sym(name, fn.sparsity_in(i)) for i, name in enumerate(names)]
+    result: Any = fn(*ins, ca.DM(p))
+    outs: list[Any] = list(result) if isinstance(result, (list, tuple)) else [result]
+    return ca.Function(fn.name(), ins, outs, names, fn.name_out())
+
+
 class VehicleModel:
     """The symbolic vehicle: named CasADi functions and what they mean.
 
@@ -218,11 +436,22 @@ class VehicleModel:
     ``kinematics="euler"`` and the 13-vector
     ``[x, y, z, qw, qx, qy, qz, u, v, w, p, q, r]`` with
     ``kinematics="quaternion"``; every public result reports the 12-vector
-    (see :attr:`to_euler_state`).
+    (see :attr:`to_euler_state`).  With a thruster lag the actual thrusts
+    follow as states ``f1_actual ...``.
+
+    The Functions below are bound to this vehicle's numbers; the same
+    Functions with the parameter vector ``p`` as their last input, shared by
+    every vehicle of the same structure, are :attr:`parametric`'s, and
+    :attr:`p` holds this vehicle's numbers (:meth:`VehicleParams.to_vector`).
 
     Attributes
     ----------
     params : VehicleParams
+    p : numpy.ndarray
+        The vehicle's parameter vector, shape (``parametric.layout.size``,).
+    parametric : ParametricModel
+        The Functions of ``(..., p)`` of this model's structure.
+    structure : ModelStructure
     preset : str or None
         The preset the terms form (``"ideal"``, ``"restoring"``), if any.
     terms : tuple of str
@@ -233,13 +462,14 @@ class VehicleModel:
         ``dynamics(state, thrust) -> state_dot``, the right-hand side.
     thrust_map : casadi.Function
         ``thrust_map(thrust) -> tau`` (eqs. 14-15), tau = [X, Y, Z, K, M, N]
-        = T thrust, before any saturation or lag.
+        = T thrust, before any gain, saturation or lag.
     restoring_force : casadi.Function
         ``restoring_force(state) -> g`` (eq. 10, Fossen's sign), whether or
         not the term is switched on.
     actual_thrust : casadi.Function
         ``actual_thrust(state, thrust) -> actual_thrust``: the thrust acting
-        on the hull, after saturation and (with a lag) from the state.
+        on the hull, after gain, offset and saturation and (with a lag) from
+        the state.
     energy : casadi.Function
         ``energy(state) -> E``: 1/2 nu^T M nu plus, with ``restoring`` on, the
         potential of weight and buoyancy (J).
@@ -256,21 +486,79 @@ class VehicleModel:
         T (6, n_thrusters), eq. 15.
     """
 
-    params: VehicleParams
-    preset: str | None
-    terms: tuple[str, ...]
-    kinematics: str
-    state_names: tuple[str, ...]
-    dynamics: ca.Function
-    thrust_map: ca.Function
-    restoring_force: ca.Function
-    actual_thrust: ca.Function
-    energy: ca.Function
-    to_euler_state: ca.Function
-    from_euler_state: ca.Function
-    project_state: ca.Function
-    mass_matrix: np.ndarray
-    thrust_matrix: np.ndarray
+    def __init__(
+        self, params: VehicleParams, preset: str | None, parametric: ParametricModel
+    ) -> None:
+        self.params = params
+        self.preset = preset
+        self.parametric = parametric
+        self.structure = parametric.structure
+        self.terms = parametric.structure.terms
+        self.kinematics = parametric.structure.kinematics
+        self.state_names = parametric.state_names
+        p = params.to_vector()
+        p.setflags(write=False)
+        self.p = p
+        self.to_euler_state = parametric.to_euler_state
+        self.from_euler_state = parametric.from_euler_state
+        self.project_state = parametric.project_state
+
+    def __repr__(self) -> str:
+        return f"VehicleModel({self.name!r}, params={self.params!r})"
+
+    # -- bound to this vehicle's numbers (built on first use) ---------------------
+    @cached_property
+    def dynamics(self) -> ca.Function:
+        """``dynamics(state, thrust) -> state_dot``."""
+        return _bind(self.parametric.dynamics, self.p)
+
+    @cached_property
+    def thrust_map(self) -> ca.Function:
+        """``thrust_map(thrust) -> tau``."""
+        return _bind(self.parametric.thrust_map, self.p)
+
+    @cached_property
+    def restoring_force(self) -> ca.Function:
+        """``restoring_force(state) -> g``."""
+        return _bind(self.parametric.restoring_force, self.p)
+
+    @cached_property
+    def actual_thrust(self) -> ca.Function:
+        """``actual_thrust(state, thrust) -> actual_thrust``."""
+        return _bind(self.parametric.actual_thrust, self.p)
+
+    @cached_property
+    def energy(self) -> ca.Function:
+        """``energy(state) -> energy``."""
+        return _bind(self.parametric.energy, self.p)
+
+    @cached_property
+    def numbers(self) -> np.ndarray:
+        """``parametric.derive_numbers(p)``: what the right-hand side derives from ``p``."""
+        out = np.asarray(self.parametric.derive_numbers(self.p), dtype=float).reshape(-1)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def derived_numbers(self) -> Any:
+        """The derived quantities as numbers (DM), by name (``.mass_inv``, ``.arm``, ...)."""
+        d = self.parametric.derived
+        values = {name: ca.DM(d.value(name, self.numbers)) for name in d._slices}
+        return _Namespace(values)
+
+    @cached_property
+    def mass_matrix(self) -> np.ndarray:
+        """M = M_RB + M_A, shape (6, 6)."""
+        out = np.array(self.parametric.mass_matrix(self.p))
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def thrust_matrix(self) -> np.ndarray:
+        """T, shape (6, n_thrusters), eq. 15."""
+        out = np.array(self.parametric.thrust_matrix(self.p))
+        out.setflags(write=False)
+        return out
 
     @property
     def n_states(self) -> int:
@@ -280,7 +568,7 @@ class VehicleModel:
     @property
     def n_thrusters(self) -> int:
         """Number of thrust inputs."""
-        return int(self.thrust_matrix.shape[1])
+        return self.structure.n_thrusters
 
     @property
     def name(self) -> str:
@@ -290,7 +578,7 @@ class VehicleModel:
 
     def rhs(self, state: Any, thrust: Any) -> np.ndarray:
         """Evaluate the right-hand side numerically; returns shape (n_states,)."""
-        return np.asarray(self.dynamics(state, thrust)).reshape(-1)
+        return np.asarray(self.parametric.dynamics(state, thrust, self.p)).reshape(-1)
 
     def euler_state(self, state: Any) -> np.ndarray:
         """The 12-vector [eta; nu] of a model state; shape (12,)."""
@@ -307,6 +595,15 @@ class VehicleModel:
     @cached_property
     def _params_dict(self) -> dict[str, Any]:
         return self.params.to_dict()
+
+    def with_params(self, params: VehicleParams) -> VehicleModel:
+        """The model of the same terms and kinematics for another vehicle.
+
+        Costs no new Function when ``params`` has the same structure (thruster
+        count, lag, strip points, CG at the origin or not): only its numbers
+        change.
+        """
+        return build_model(params, terms=list(self.terms), kinematics=self.kinematics)
 
     def with_kinematics(self, kinematics: str) -> VehicleModel:
         """The model of the same parameters and terms in the other attitude representation.
@@ -362,6 +659,11 @@ class VehicleModel:
         }
 
 
+class _Namespace:
+    def __init__(self, values: dict[str, Any]) -> None:
+        self.__dict__.update(values)
+
+
 def build_model(
     params: VehicleParams | None = None,
     terms: str | Sequence[str] = "ideal",
@@ -384,6 +686,9 @@ def build_model(
     Returns
     -------
     VehicleModel
+        Its Functions of ``p`` are built once per structure and process
+        (:data:`STRUCTURES`); a vehicle of a known structure costs only its
+        numbers.
 
     Raises
     ------
@@ -395,142 +700,6 @@ def build_model(
     check_instance("params", params, VehicleParams)
     preset, term_names = resolve_terms(terms)
     check_choice("kinematics", kinematics, KINEMATICS)
-
-    n_thr = params.n_thrusters
-    t_matrix = params.thrust_matrix()
-    m_rb = _rigid_body_mass(params)
-
-    euler = kinematics == "euler"
-    names = EULER_STATE_NAMES if euler else QUATERNION_STATE_NAMES
-    n_pose = len(names)
-    lag = params.thruster_time_constant > 0
-    if lag:
-        names = names + tuple(f"f{i + 1}_actual" for i in range(n_thr))
-    state = ca.SX.sym("state", len(names))
-    thrust = ca.SX.sym("thrust", n_thr)
-    pos = state[0:3]
-    nu = state[n_pose - 6 : n_pose]
-    v_lin, omega = nu[0:3], nu[3:6]
-
-    if euler:
-        phi, theta, psi = state[3], state[4], state[5]
-        rot = rotation_from_euler(phi, theta, psi)
-        att_dot = euler_rate_matrix(phi, theta) @ omega
-    else:
-        quat = state[3:7]
-        rot = rotation_from_quaternion(quat)
-        att_dot = quaternion_rate_matrix(quat) @ omega
-
-    # thrust: saturation (where bounded) and an optional first-order lag
-    lo, hi = params.thrust_bounds
-    commanded = thrust
-    if np.any(np.isfinite(lo)):
-        commanded = ca.fmax(commanded, ca.DM(np.where(np.isfinite(lo), lo, -1e300)))
-    if np.any(np.isfinite(hi)):
-        commanded = ca.fmin(commanded, ca.DM(np.where(np.isfinite(hi), hi, 1e300)))
-    actual = state[n_pose:] if lag else commanded
-    tau = ca.DM(t_matrix) @ actual
-
-    added = "added_mass" in term_names
-    m_a = np.diag(params.added_mass_diagonal) if added else np.zeros((6, 6))
-    mass = m_rb + m_a
-    mass_inv = np.linalg.inv(mass)
-    if "current" in term_names:
-        v_c = rot.T @ ca.DM(params.current)  # the NED current seen in the body frame
-        nu_c = ca.vertcat(v_c, ca.DM.zeros(3))
-        nu_c_dot = ca.vertcat(-ca.cross(omega, v_c), ca.DM.zeros(3))  # it turns with the hull
-    else:
-        nu_c = ca.SX.zeros(6)
-        nu_c_dot = ca.SX.zeros(6)
-    nu_r = nu - nu_c
-
-    # M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r + g = tau
-    lhs = ca.SX.zeros(6)
-    if "restoring" in term_names:
-        lhs += restoring_vector(params, rot)
-    if "coriolis" in term_names:
-        lhs += coriolis_matrix(m_rb, nu) @ nu
-        if added:
-            lhs += coriolis_matrix(m_a, nu_r) @ nu_r
-    if "damping" in term_names:
-        lhs += damping_vector(params, nu_r)
-    rhs = tau - lhs
-    if added and "current" in term_names:
-        rhs += ca.DM(m_a) @ nu_c_dot
-    nu_dot = ca.DM(mass_inv) @ rhs
-    parts = [rot @ v_lin, att_dot, nu_dot]
-    if lag:
-        parts.append((commanded - actual) / params.thruster_time_constant)
-    state_dot = ca.vertcat(*parts)
-
-    dynamics = ca.Function(
-        "dynamics", [state, thrust], [state_dot], ["state", "thrust"], ["state_dot"]
-    )
-    thrust_map = ca.Function(
-        "thrust_map", [thrust], [ca.DM(t_matrix) @ thrust], ["thrust"], ["tau"]
-    )
-    restoring_force = ca.Function(
-        "restoring_force", [state], [restoring_vector(params, rot)], ["state"], ["g"]
-    )
-    actual_thrust = ca.Function(
-        "actual_thrust", [state, thrust], [actual], ["state", "thrust"], ["actual_thrust"]
-    )
-
-    kinetic = 0.5 * ca.dot(nu, ca.DM(mass) @ nu)  # M = M_RB + M_A
-    potential: ca.SX = ca.SX(0)
-    if "restoring" in term_names:
-        down_of = ca.DM([0.0, 0.0, 1.0]).T
-        z_g = pos[2] + down_of @ rot @ ca.DM(params.r_g)
-        z_b = pos[2] + down_of @ rot @ ca.DM(params.center_of_buoyancy)
-        potential = -params.weight * z_g + params.buoyancy_force * z_b
-    energy = ca.Function("energy", [state], [kinetic + potential], ["state"], ["energy"])
-
-    # conversions to and from the 12-vector [eta; nu]; thruster lag states
-    # start at zero (thrusters at rest) and are dropped on the way out
-    euler_sym = ca.SX.sym("euler_state", 12)
-    extra_zero = ca.DM.zeros(len(names) - n_pose)
-    if euler:
-        angles = state[3:6]
-        att_in = euler_sym[3:6]
-        projected = state
-    else:
-        quat = state[3:7]
-        unit = quat / ca.norm_2(quat)
-        angles = rotation_to_euler(rotation_from_quaternion(unit))
-        att_in = euler_to_quaternion(euler_sym[3], euler_sym[4], euler_sym[5])
-        projected = ca.vertcat(pos, unit, state[7:])
-    to_euler = ca.Function(
-        "to_euler_state", [state], [ca.vertcat(pos, angles, nu)], ["state"], ["euler_state"]
-    )
-    from_euler = ca.Function(
-        "from_euler_state",
-        [euler_sym],
-        [ca.vertcat(euler_sym[0:3], att_in, euler_sym[6:12], extra_zero)],
-        ["euler_state"],
-        ["state"],
-    )
-    project = ca.Function("project_state", [state], [projected], ["state"], ["projected"])
-
-    functions = (dynamics, thrust_map, restoring_force, actual_thrust, energy, to_euler,
-                 from_euler, project)  # fmt: skip
-    for fn in functions:
-        if fn.has_free():
-            raise RuntimeError(f"internal error: casadi Function {fn.name()} has free symbols")
-
-    return VehicleModel(
-        params=params,
-        preset=preset,
-        terms=term_names,
-        kinematics=kinematics,
-        state_names=names,
-        dynamics=dynamics,
-        thrust_map=thrust_map,
-        restoring_force=restoring_force,
-        actual_thrust=actual_thrust,
-        energy=energy,
-        to_euler_state=to_euler,
-        from_euler_state=from_euler,
-        project_state=project,
-        mass_matrix=mass,
-        thrust_matrix=t_matrix,
-    )
+    structure = structure_of(params, term_names, kinematics)
+    parametric = STRUCTURES.get(structure, lambda: ParametricModel(structure))
+    return VehicleModel(params, preset, parametric)

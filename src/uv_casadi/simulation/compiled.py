@@ -62,13 +62,19 @@ _LOOP = r"""
 #define UV_NX {nx}
 #define UV_NY {ny}
 #define UV_NU {nu}
+#define UV_NN {nn}
 
 /* Run n steps from states[0]; rows of states (n+1, NX), euler (n+1, NY) and
-   thrust (n, NU) are C-contiguous.  Returns the number of steps completed:
-   n, or k when the state after step k+1 was not finite (that row is left
-   written but not counted). */
+   thrust (n, NU) are C-contiguous.  With a step of four inputs, numbers (NN)
+   is its fourth, the vehicle's derived numbers, held over the run; where
+   current is not NULL, row k of current (n, 3) replaces numbers[current_at ..
+   current_at + 2] over step k (a current profile).  Returns the number of
+   steps completed: n, or k when the state after step k+1 was not finite (that
+   row is left written but not counted). */
 CASADI_SYMBOL_EXPORT long long uv_rollout(const double* thrust, double dt, long long n,
-                                         double* states, double* euler) {{
+                                         double* states, double* euler,
+                                         const double* numbers, const double* current,
+                                         long long current_at) {{
   casadi_int sz_arg, sz_res, sz_iw, sz_w;
   {step}_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
   {{
@@ -79,10 +85,12 @@ CASADI_SYMBOL_EXPORT long long uv_rollout(const double* thrust, double dt, long 
     if (sz_iw0 > sz_iw) sz_iw = sz_iw0;
     if (sz_w0 > sz_w) sz_w = sz_w0;
   }}
-  const casadi_real* arg[sz_arg + 3];
+  const casadi_real* arg[sz_arg + 4];
   casadi_real* res[sz_res + 2];
   casadi_int iw[sz_iw + 1];
   casadi_real w[sz_w + 1];
+  double num[UV_NN + 1];
+  if (UV_NN > 0) memcpy(num, numbers, sizeof(double) * UV_NN);
   arg[0] = states;
   res[0] = euler;
   if ({out}(arg, res, iw, w, 0)) return -1;
@@ -90,6 +98,10 @@ CASADI_SYMBOL_EXPORT long long uv_rollout(const double* thrust, double dt, long 
     arg[0] = states + k * UV_NX;
     arg[1] = thrust + k * UV_NU;
     arg[2] = &dt;
+    if (UV_NN > 0) {{
+      if (current) memcpy(num + current_at, current + 3 * k, 3 * sizeof(double));
+      arg[3] = num;
+    }}
     res[0] = states + (k + 1) * UV_NX;
     res[1] = euler + (k + 1) * UV_NY;
     if ({step}(arg, res, iw, w, 0)) return k;
@@ -135,6 +147,7 @@ def _source(step: ca.Function, to_euler: ca.Function) -> str:
         nx=step.size1_in(0),
         ny=step.size1_out(1),
         nu=step.size1_in(1),
+        nn=step.size1_in(3) if step.n_in() > 3 else 0,
         step=step.name(),
         out=out.name(),
     )
@@ -144,58 +157,100 @@ def _source(step: ca.Function, to_euler: ca.Function) -> str:
 class CompiledRollout:
     """A loaded compiled rollout; call it like :meth:`Rollout.run`'s core.
 
-    ``kernel(state0, thrust, dt) -> (states, euler_states, n_done)`` with
-    ``thrust`` of shape (N, n_thrusters).
+    ``kernel(state0, thrust, dt, numbers=None, current=None) -> (states,
+    euler_states, n_done)`` with ``thrust`` of shape (N, n_thrusters); for a
+    step with a numbers input, ``numbers`` (n_numbers,) and optionally a
+    current profile (N, 3) that replaces ``numbers[current_at:current_at + 3]``
+    step by step.
     """
 
-    def __init__(self, library: Path, n_states: int, n_thrusters: int) -> None:
+    def __init__(
+        self,
+        library: Path,
+        n_states: int,
+        n_thrusters: int,
+        n_numbers: int = 0,
+        current_at: int | None = None,
+    ) -> None:
         self.library = library
         self.n_states = n_states
         self.n_thrusters = n_thrusters
+        self.n_numbers = n_numbers
+        self.current_at = current_at
         try:
             lib = ctypes.CDLL(str(library))
         except OSError as exc:
             raise CompilationError(f"cannot load {library}: {exc}") from exc
         fn = lib.uv_rollout
         dbl_p = ctypes.POINTER(ctypes.c_double)
-        fn.argtypes = [dbl_p, ctypes.c_double, ctypes.c_longlong, dbl_p, dbl_p]
+        fn.argtypes = [
+            dbl_p, ctypes.c_double, ctypes.c_longlong, dbl_p, dbl_p, dbl_p, dbl_p,
+            ctypes.c_longlong,
+        ]  # fmt: skip
         fn.restype = ctypes.c_longlong
         self._lib = lib
         self._fn = fn
         self._dbl_p = dbl_p
 
     def __call__(
-        self, state0: np.ndarray, thrust: np.ndarray, dt: float
+        self,
+        state0: np.ndarray,
+        thrust: np.ndarray,
+        dt: float,
+        numbers: np.ndarray | None = None,
+        current: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, int]:
         thrust = np.ascontiguousarray(thrust, dtype=float)
         n = thrust.shape[0]
         if thrust.ndim != 2 or thrust.shape[1] != self.n_thrusters:
             raise ValueError(f"thrust must have shape (N, {self.n_thrusters}), got {thrust.shape}")
+        p = self._dbl_p
+        num_arg: Any = None  # NULL
+        cur_arg: Any = None
+        cur_at = 0
+        keep: list[np.ndarray] = []  # alive until the call returns
+        if self.n_numbers:
+            if numbers is None or np.size(numbers) != self.n_numbers:
+                raise ValueError(f"numbers must have {self.n_numbers} values")
+            num = np.ascontiguousarray(numbers, dtype=float).reshape(-1)
+            keep.append(num)
+            num_arg = num.ctypes.data_as(p)
+            if current is not None:
+                if self.current_at is None:
+                    raise ValueError("this rollout takes no current profile")
+                cur = np.ascontiguousarray(current, dtype=float)
+                if cur.shape != (n, 3):
+                    raise ValueError(f"current must have shape ({n}, 3), got {cur.shape}")
+                keep.append(cur)
+                cur_arg, cur_at = cur.ctypes.data_as(p), self.current_at
         states = np.empty((n + 1, self.n_states))
         states[0] = state0
         euler = np.empty((n + 1, 12))
-        p = self._dbl_p
         done = self._fn(
-            thrust.ctypes.data_as(p),
-            float(dt),
-            n,
-            states.ctypes.data_as(p),
-            euler.ctypes.data_as(p),
-        )
+            thrust.ctypes.data_as(p), float(dt), n, states.ctypes.data_as(p),
+            euler.ctypes.data_as(p), num_arg, cur_arg, cur_at,
+        )  # fmt: skip
         if done < 0:
             raise RuntimeError("compiled rollout: evaluation of the initial state failed")
         return states, euler, int(done)
 
 
-def compile_rollout(step: ca.Function, to_euler: ca.Function) -> CompiledRollout:
+def compile_rollout(
+    step: ca.Function, to_euler: ca.Function, current_at: int | None = None
+) -> CompiledRollout:
     """Compile (or fetch from the cache) the C rollout of a step Function.
 
     Parameters
     ----------
     step : casadi.Function
-        As made by :func:`uv_casadi.integrators.make_step`.
+        ``(state, thrust, dt) -> (next_state, euler_state)``, as made by
+        :func:`uv_casadi.simulation.make_step`, or with a fourth input, the
+        derived numbers (:func:`uv_casadi.simulation.integrators.numbers_step`).
     to_euler : casadi.Function
         The model's ``to_euler_state``, applied to the initial state.
+    current_at : int, optional
+        Where the current's three entries sit in the numbers, for current
+        profiles.
 
     Raises
     ------
@@ -203,7 +258,8 @@ def compile_rollout(step: ca.Function, to_euler: ca.Function) -> CompiledRollout
         When no compiler works or the library does not load.
     """
     library = build_library(_source(step, to_euler), "uv_rollout", CFLAGS)
-    return CompiledRollout(library, step.size1_in(0), step.size1_in(1))
+    n_numbers = step.size1_in(3) if step.n_in() > 3 else 0
+    return CompiledRollout(library, step.size1_in(0), step.size1_in(1), n_numbers, current_at)
 
 
 def build_library(

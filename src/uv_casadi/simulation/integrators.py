@@ -93,7 +93,46 @@ def _tableau(method: str | ButcherTableau) -> ButcherTableau:
     return METHODS[check_choice("method", method, METHODS)]
 
 
-def make_step(model: VehicleModel, method: str | ButcherTableau = "rk4") -> ca.Function:
+def _build_step(
+    name: str,
+    rhs: ca.Function,
+    extra: ca.SX | None,
+    extra_name: str,
+    project: ca.Function,
+    to_euler: ca.Function,
+    tab: ButcherTableau,
+) -> ca.Function:
+    """The step of tableau ``tab`` on ``rhs(state, thrust[, extra])``."""
+    n_states, n_thr = rhs.size1_in(0), rhs.size1_in(1)
+    x = ca.SX.sym("state", n_states)
+    f = ca.SX.sym("thrust", n_thr)
+    dt = ca.SX.sym("dt")
+    args = [] if extra is None else [extra]
+    stages: list[ca.SX] = []
+    for row in tab.a:
+        xi = x
+        for aij, kj in zip(row, stages, strict=True):
+            if aij != 0.0:
+                xi = xi + dt * aij * kj
+        stages.append(rhs(xi, f, *args))
+    incr = ca.SX.zeros(n_states)
+    for bi, ki in zip(tab.b, stages, strict=True):
+        if bi != 0.0:
+            incr = incr + bi * ki
+    x_next = project(x + dt * incr)
+    # common-subexpression elimination: the stages share sines and cosines
+    x_next, y_next = ca.cse([x_next, to_euler(x_next)])
+    ins = [x, f, dt, *args]
+    names = ["state", "thrust", "dt"] + ([] if extra is None else [extra_name])
+    step = ca.Function(name, ins, [x_next, y_next], names, ["next_state", "euler_state"])
+    if step.has_free():
+        raise RuntimeError("internal error: step function has free symbols")
+    return step
+
+
+def make_step(
+    model: VehicleModel, method: str | ButcherTableau = "rk4", *, parametric: bool = False
+) -> ca.Function:
     """One integrator step as a named CasADi Function.
 
     ``{method}_step(state, thrust, dt) -> (next_state, euler_state)``: the
@@ -106,35 +145,49 @@ def make_step(model: VehicleModel, method: str | ButcherTableau = "rk4") -> ca.F
     model : VehicleModel
     method : str or ButcherTableau, optional
         ``"rk4"`` (default, eq. 22), ``"midpoint"`` or ``"euler"``.
+    parametric : bool, optional
+        ``True``: ``{method}_step(state, thrust, dt, p)``, the vehicle's
+        numbers ``p`` an input (one Function for every vehicle of the
+        model's structure).  Default ``False``: bound to ``model.p``.
     """
     tab = _tableau(method)
-    x = ca.SX.sym("state", model.n_states)
-    f = ca.SX.sym("thrust", model.n_thrusters)
-    dt = ca.SX.sym("dt")
-    stages: list[ca.SX] = []
-    for row in tab.a:
-        xi = x
-        for aij, kj in zip(row, stages, strict=True):
-            if aij != 0.0:
-                xi = xi + dt * aij * kj
-        stages.append(model.dynamics(xi, f))
-    incr = ca.SX.zeros(model.n_states)
-    for bi, ki in zip(tab.b, stages, strict=True):
-        if bi != 0.0:
-            incr = incr + bi * ki
-    x_next = model.project_state(x + dt * incr)
-    # common-subexpression elimination: the stages share sines and cosines
-    x_next, y_next = ca.cse([x_next, model.to_euler_state(x_next)])
-    step = ca.Function(
-        f"{tab.name}_step",
-        [x, f, dt],
-        [x_next, y_next],
-        ["state", "thrust", "dt"],
-        ["next_state", "euler_state"],
-    )
-    if step.has_free():
-        raise RuntimeError("internal error: step function has free symbols")
-    return step
+    par = model.parametric
+    if parametric:
+        p = ca.SX.sym("p", par.layout.size)
+        on_numbers = numbers_step(model, tab)
+        x = ca.SX.sym("state", model.n_states)
+        f = ca.SX.sym("thrust", model.n_thrusters)
+        dt = ca.SX.sym("dt")
+        outs = on_numbers(x, f, dt, par.derive_numbers(p))
+        return ca.Function(
+            f"{tab.name}_step", [x, f, dt, p], list(outs),
+            ["state", "thrust", "dt", "p"], ["next_state", "euler_state"],
+        )  # fmt: skip
+    return _build_step(
+        f"{tab.name}_step", model.dynamics, None, "", model.project_state,
+        model.to_euler_state, tab,
+    )  # fmt: skip
+
+
+_NUMBER_STEPS: BoundedCache[ca.Function] = BoundedCache(32)
+
+
+def numbers_step(model: VehicleModel, method: str | ButcherTableau = "rk4") -> ca.Function:
+    """``{method}_step_numbers(state, thrust, dt, numbers)``, shared by the model's structure.
+
+    ``numbers`` is ``model.parametric.derive_numbers(p)``: what the right-hand
+    side derives from the vehicle's numbers alone, computed once per run.
+    """
+    tab = _tableau(method)
+    par = model.parametric
+
+    def build() -> ca.Function:
+        return _build_step(
+            f"{tab.name}_step_numbers", par.dynamics_numbers, par.derived.symbol, "numbers",
+            par.project_state, par.to_euler_state, tab,
+        )  # fmt: skip
+
+    return _NUMBER_STEPS.get((par.structure, tab), build)
 
 
 @dataclass
@@ -165,6 +218,10 @@ def _compile_disabled() -> bool:
     return os.environ.get("UV_CASADI_NO_COMPILE", "").strip() not in ("", "0")
 
 
+_KERNELS: BoundedCache[Any] = BoundedCache(32)
+_MAPS: BoundedCache[ca.Function] = BoundedCache(64)
+
+
 class Rollout:
     """N integrator steps in one call, interpreted or compiled.
 
@@ -181,10 +238,13 @@ class Rollout:
 
     Notes
     -----
-    The interpreted rollout builds one ``mapaccum`` Function per number of
-    steps N (cached).  The compiled rollout is one C function for any N and
-    dt, compiled once per model and cached on disk by the hash of its source
-    (see :mod:`uv_casadi.compiled`), so a second process pays no compilation.
+    The step takes the vehicle's derived numbers as an input
+    (:func:`numbers_step`), so one compiled library, and one interpreted
+    ``mapaccum`` per number of steps N, serves every vehicle of the model's
+    structure: :meth:`run` takes another vehicle's ``p``.  The compiled
+    library is cached on disk by the hash of its source (see
+    :mod:`uv_casadi.simulation.compiled`), so a second process pays no
+    compilation, and in the process by structure.
     """
 
     def __init__(
@@ -195,15 +255,19 @@ class Rollout:
     ) -> None:
         self.model = model
         self.tableau = _tableau(method)
-        self.step = make_step(model, self.tableau)
-        self._maps: dict[int, ca.Function] = {}
+        self.step = numbers_step(model, self.tableau)
+        self._current_at = model.parametric.derived.slice_of("current").start
         self._kernel: Any = None
         want = (not _compile_disabled()) if compiled is None else bool(compiled)
         if want:
-            from .compiled import compile_rollout
+            from .compiled import cache_dir, compile_rollout
 
+            key = (model.structure, self.tableau, str(cache_dir()))
             try:
-                self._kernel = compile_rollout(self.step, model.to_euler_state)
+                self._kernel = _KERNELS.get(
+                    key,
+                    lambda: compile_rollout(self.step, model.to_euler_state, self._current_at),
+                )
             except CompilationError as exc:
                 warnings.warn(
                     f"no C compiler could build the integrator ({exc}); "
@@ -218,24 +282,40 @@ class Rollout:
         return self._kernel is not None
 
     def _mapaccum(self, n: int) -> ca.Function:
-        fn = self._maps.get(n)
-        if fn is None:
-            acc = self.step.mapaccum(f"{self.step.name()}_x{n}", n)
-            x0 = ca.MX.sym("state0", self.model.n_states)
-            thrust = ca.MX.sym("thrust", self.model.n_thrusters, n)
+        step = self.step
+
+        def build() -> ca.Function:
+            acc = step.mapaccum(f"{step.name()}_x{n}", n)
+            x0 = ca.MX.sym("state0", step.size1_in(0))
+            thrust = ca.MX.sym("thrust", step.size1_in(1), n)
             dt = ca.MX.sym("dt")
-            xs, ys = acc(x0, thrust, ca.repmat(dt, 1, n))
-            fn = ca.Function(
+            numbers = ca.MX.sym("numbers", step.size1_in(3), n)
+            xs, ys = acc(x0, thrust, ca.repmat(dt, 1, n), numbers)
+            return ca.Function(
                 f"rollout_{n}",
-                [x0, thrust, dt],
+                [x0, thrust, dt, numbers],
                 [xs, ys],
-                ["state0", "thrust", "dt"],
+                ["state0", "thrust", "dt", "numbers"],
                 ["states", "euler_states"],
             )
-            self._maps[n] = fn
-        return fn
 
-    def run(self, state0: np.ndarray, thrust: np.ndarray, dt: float) -> RolloutResult:
+        return _MAPS.get((self.model.structure, self.tableau, n), build)
+
+    def numbers(self, p: Any = None) -> np.ndarray:
+        """The derived numbers of ``p`` (default: the model's own vehicle)."""
+        if p is None:
+            return self.model.numbers
+        arr = self.model.parametric.check(p)
+        return np.asarray(self.model.parametric.derive_numbers(arr), dtype=float).reshape(-1)
+
+    def run(
+        self,
+        state0: np.ndarray,
+        thrust: np.ndarray,
+        dt: float,
+        p: Any = None,
+        current: np.ndarray | None = None,
+    ) -> RolloutResult:
         """Integrate from ``state0`` under a thrust profile.
 
         Parameters
@@ -246,19 +326,30 @@ class Rollout:
             Thrust (N) held over each of the N steps.
         dt : float
             Step (s).
+        p : array, optional
+            Another vehicle's parameter vector (same structure); default the
+            model's own ``model.p``.
+        current : array, shape (N, 3), optional
+            A current (NED, m/s) held over each step, in place of the
+            constant one of ``p`` (the ``current`` term must be on to feel it).
         """
         x0 = np.ascontiguousarray(state0, dtype=float).reshape(-1)
         f = np.ascontiguousarray(thrust, dtype=float)
         n = f.shape[0]
+        numbers = self.numbers(p)
         if self._kernel is not None:
-            states, outs, n_done = self._kernel(x0, f, float(dt))
+            states, outs, n_done = self._kernel(x0, f, float(dt), numbers, current)
         else:
             states = np.empty((n + 1, self.model.n_states))
             outs = np.empty((n + 1, 12))
             states[0] = x0
             outs[0] = self.model.euler_state(x0)
             if n > 0:
-                xs, ys = self._mapaccum(n)(x0, f.T, float(dt))
+                per_step = np.tile(numbers[:, None], (1, n))
+                if current is not None:
+                    at = self._current_at
+                    per_step[at : at + 3, :] = np.asarray(current, dtype=float).T
+                xs, ys = self._mapaccum(n)(x0, f.T, float(dt), per_step)
                 states[1:] = np.asarray(xs).T
                 outs[1:] = np.asarray(ys).T
             bad = ~np.all(np.isfinite(states), axis=1)
