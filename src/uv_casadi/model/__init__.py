@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+from .numbers import ModelStructure
 from .paramfile import load_params, params_from_toml, params_to_toml
 from .params import ThrusterLayout, VehicleParams, paper_thruster_layout
+from .vector import ParameterLayout, parameter_layout
 from .vehicle import (
     EULER_STATE_NAMES,
     KINEMATICS,
     PRESETS,
     QUATERNION_STATE_NAMES,
+    STRUCTURES,
     TERMS,
+    ParametricModel,
     VehicleModel,
     build_model,
     coriolis_matrix,
@@ -23,7 +27,11 @@ __all__ = [
     "KINEMATICS",
     "PRESETS",
     "QUATERNION_STATE_NAMES",
+    "STRUCTURES",
     "TERMS",
+    "ModelStructure",
+    "ParameterLayout",
+    "ParametricModel",
     "ThrusterLayout",
     "VehicleModel",
     "VehicleParams",
@@ -32,6 +40,7 @@ __all__ = [
     "damping_vector",
     "load_params",
     "paper_thruster_layout",
+    "parameter_layout",
     "params_from_toml",
     "params_to_toml",
     "resolve_terms",

@@ -12,7 +12,7 @@ import numpy as np
 from ..errors import EulerSingularityError, InputError, NonFiniteStateError, SimulationError
 from ..model.kinematics import EULER_COS_THETA_MIN
 from ..model.vehicle import VehicleModel
-from ..validation import check_instance, check_number, check_state
+from ..validation import check_instance, check_number, check_state, check_vector
 from .integrators import ButcherTableau, make_rollout
 from .results import Trajectory, read_trajectory_table
 
@@ -71,6 +71,7 @@ def simulate(
     *,
     method: str | ButcherTableau = "rk4",
     compiled: bool | None = None,
+    current: Any = None,
 ) -> Trajectory:
     """Simulate the vehicle under a thrust case with a fixed-step integrator.
 
@@ -95,6 +96,13 @@ def simulate(
         ``"rk4"`` (default, eq. 22), ``"midpoint"``, ``"euler"``.
     compiled : bool or None, optional
         Use the compiled C rollout (``None``: where a compiler works).
+    current : array (3,) or (N, 3), optional
+        The current in NED (m/s), north, east, down: constant, or a profile
+        whose row k is held over step k (zero-order hold, like a thrust
+        profile), in place of the model's ``params.current``.  Needs the
+        ``current`` term.  Within a step the current is constant in NED (the
+        M_A nu_c_dot term sees only its turning with the hull); a step of
+        the profile acts as a jump of the water's velocity.
 
     Returns
     -------
@@ -156,12 +164,14 @@ def simulate(
             step=0,
         )
 
+    current_rows = _current_profile(model, current, n)
+
     rollout = make_rollout(model, method, compiled)
     state0 = model.model_state(x0_euler)
     wall0 = time.perf_counter()
     if feedback is None:
         assert profile is not None
-        result = rollout.run(state0, profile, dt)
+        result = rollout.run(state0, profile, dt, current=current_rows)
         states, outs, n_done = result.states, result.euler_states, result.n_done
         applied = profile
     else:
@@ -180,7 +190,8 @@ def simulate(
                     f"at t = {k * dt:g} s",
                 )
             applied[k] = fk
-            res = rollout.run(states[k], fk[None, :], dt)
+            cur = None if current_rows is None else current_rows[k : k + 1]
+            res = rollout.run(states[k], fk[None, :], dt, current=cur)
             if not res.finished:
                 n_done = k
                 break
@@ -191,7 +202,7 @@ def simulate(
 
     t = np.arange(n_done + 1) * dt
     thrust_rows = np.vstack([applied[:n_done], applied[max(n_done - 1, 0)][None, :]])
-    meta = {
+    meta: dict[str, Any] = {
         "model": model.describe(),
         "integrator": {
             "method": rollout.tableau.name,
@@ -202,6 +213,9 @@ def simulate(
         },
         "params": model.params_dict(),
     }
+    if current_rows is not None:
+        same = bool(np.all(current_rows == current_rows[0]))
+        meta["current"] = current_rows[0].tolist() if same else "profile"
 
     failure: SimulationError | None = None
     if euler:
@@ -237,6 +251,26 @@ def simulate(
         t=t, state=outs, thrust=thrust_rows, extra=_actual_thrust(model, states, thrust_rows),
         meta=meta,
     )  # fmt: skip
+
+
+def _current_profile(model: VehicleModel, current: Any, n: int) -> np.ndarray | None:
+    """The (n, 3) current of each step, or None for the model's own constant one."""
+    if current is None:
+        return None
+    if "current" not in model.terms:
+        raise InputError("current", f"needs a model with the 'current' term; {model.name} has none")
+    arr = np.asarray(current, dtype=float) if not isinstance(current, (str, bytes)) else None
+    if arr is not None and arr.ndim == 2:
+        if arr.shape != (n, 3):
+            raise InputError(
+                "current",
+                f"as a profile must have shape ({n}, 3), one row per step, got {arr.shape}",
+            )
+        if not np.all(np.isfinite(arr)):
+            raise InputError("current", "must be finite, got a NaN or infinite value")
+        return np.ascontiguousarray(arr)
+    vec = check_vector("current", current, 3, unit="m/s", what="[north, east, down]")
+    return np.tile(vec, (n, 1))
 
 
 def _actual_thrust(
