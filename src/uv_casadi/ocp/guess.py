@@ -21,6 +21,11 @@ from .transcription import Layout
 __all__ = ["detour", "initial_guess", "shifted_guess"]
 
 
+def _wrap(angle: float) -> float:
+    """One angle (rad) wrapped to (-pi, pi] (``wrap_angle`` works on arrays)."""
+    return float(wrap_angle(np.array([angle]))[0])
+
+
 def initial_guess(
     problem: PlanProblem,
     layout: Layout,
@@ -73,18 +78,18 @@ def initial_guess(
     if dist > 1e-9:
         bearing = math.atan2(d[1], d[0])
         elevation = -math.atan2(d[2], math.hypot(d[0], d[1]))
-        reverse = problem.reversible and abs(float(wrap_angle(bearing + math.pi - psi0))) < abs(
-            float(wrap_angle(bearing - psi0))
+        reverse = problem.reversible and abs(_wrap(bearing + math.pi - psi0)) < abs(
+            _wrap(bearing - psi0)
         )
         if reverse:
             bearing += math.pi
             elevation = -elevation
         horizontal = math.hypot(d[0], d[1]) > 1e-9
-        psi_mid = psi0 + float(wrap_angle(bearing - psi0)) if horizontal else psi0
+        psi_mid = psi0 + _wrap(bearing - psi0) if horizontal else psi0
         th_mid = float(np.clip(elevation, -GUESS_PITCH_LIMIT, GUESS_PITCH_LIMIT))
     else:
         psi_mid, th_mid = psi0, th0
-    psi1 = psi_mid + float(wrap_angle(psi1 - psi_mid))
+    psi1 = psi_mid + _wrap(psi1 - psi_mid)
 
     def phases(a0: float, a_mid: float, a1: float) -> np.ndarray:
         out = np.empty_like(s)

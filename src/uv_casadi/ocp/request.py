@@ -97,7 +97,7 @@ def target_pose(target: Any, x0: np.ndarray) -> np.ndarray:
     """The target pose (m, rad), angles wrapped, the yaw within pi of ``x0``'s; shape (6,)."""
     tgt = check_vector("target", target, 6, unit="m, rad", what=POSE).copy()
     tgt[3:6] = wrap_angle(tgt[3:6])
-    tgt[5] = x0[5] + float(wrap_angle(tgt[5] - x0[5]))  # yaw modulo 2 pi
+    tgt[5] = x0[5] + wrap_angle(tgt[5:6] - x0[5:6])[0]  # yaw modulo 2 pi
     return tgt
 
 
