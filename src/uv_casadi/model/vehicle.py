@@ -18,6 +18,7 @@ named :class:`casadi.Function` objects it exposes.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from functools import cached_property
 from typing import Any
@@ -585,8 +586,40 @@ class VehicleModel:
         return np.asarray(self.to_euler_state(state)).reshape(-1)
 
     def model_state(self, euler_state: Any) -> np.ndarray:
-        """The model's state of a 12-vector [eta; nu]; shape (n_states,)."""
-        return np.asarray(self.from_euler_state(euler_state)).reshape(-1)
+        """The model's state of a 12-vector [eta; nu]; shape (n_states,).
+
+        Evaluated in numpy (the same formulas as :attr:`from_euler_state`,
+        without a CasADi call): thruster-lag states start at zero.
+        """
+        e = np.asarray(euler_state, dtype=float).reshape(-1)
+        if e.size != 12:
+            return np.asarray(self.from_euler_state(euler_state)).reshape(-1)  # its own error
+        out = np.zeros(self.n_states)
+        if self.kinematics == "euler":
+            out[:12] = e
+            return out
+        c1, s1 = math.cos(e[3] / 2), math.sin(e[3] / 2)
+        c2, s2 = math.cos(e[4] / 2), math.sin(e[4] / 2)
+        c3, s3 = math.cos(e[5] / 2), math.sin(e[5] / 2)
+        out[0:3] = e[0:3]
+        out[3] = c1 * c2 * c3 + s1 * s2 * s3
+        out[4] = s1 * c2 * c3 - c1 * s2 * s3
+        out[5] = c1 * s2 * c3 + s1 * c2 * s3
+        out[6] = c1 * c2 * s3 - s1 * s2 * c3
+        out[7:13] = e[6:12]
+        return out
+
+    @cached_property
+    def delivers_commanded_thrust(self) -> bool:
+        """No gain, offset, saturation or lag: the actual thrusts are the commanded ones."""
+        p = self.params
+        lo, hi = p.thrust_bounds
+        return (
+            not self.structure.lag
+            and not (np.any(np.isfinite(lo)) or np.any(np.isfinite(hi)))
+            and all(g == 1.0 for g in p.thrust_gain)  # type: ignore[union-attr]
+            and all(o == 0.0 for o in p.thrust_offset)  # type: ignore[union-attr]
+        )
 
     def params_dict(self) -> dict[str, Any]:
         """``params.to_dict()``, computed once per model (for sidecars and metadata)."""

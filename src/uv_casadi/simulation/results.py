@@ -42,9 +42,13 @@ def thrust_names(n: int) -> tuple[str, ...]:
 
 
 def wrap_angle(angle: Any) -> np.ndarray:
-    """Wrap angles (rad) to (-pi, pi]."""
-    a = np.asarray(angle, dtype=float)
-    return -(np.mod(-a + np.pi, 2 * np.pi) - np.pi)
+    """Wrap angles (rad) to (-pi, pi]: ``a - 2 pi ceil((a - pi) / (2 pi))``.
+
+    Angles already in (-pi, pi] come back unchanged, to the last bit (a tiny
+    angle stays tiny; ``-pi`` becomes ``pi``).
+    """
+    a = np.ascontiguousarray(angle, dtype=float)
+    return a - 2 * np.pi * np.ceil((a - np.pi) / (2 * np.pi))
 
 
 @dataclass(frozen=True)
@@ -182,6 +186,28 @@ class Trajectory:
         object.__setattr__(self, "thrust", thrust)
         object.__setattr__(self, "extra", extra)
         object.__setattr__(self, "meta", dict(self.meta))
+
+    @classmethod
+    def _of_run(
+        cls,
+        t: np.ndarray,
+        state: np.ndarray,
+        thrust: np.ndarray,
+        extra: dict[str, np.ndarray],
+        meta: dict[str, Any],
+    ) -> Trajectory:
+        """A Trajectory of arrays a simulation made and owns: no copies, no checks.
+
+        The state's angles are wrapped in place; every array is made read-only.
+        """
+        state[:, 3:6] = wrap_angle(state[:, 3:6])  # the identity on angles in (-pi, pi]
+        for arr in (t, state, thrust, *extra.values()):
+            arr.setflags(write=False)
+        traj = object.__new__(cls)
+        for name, value in (("t", t), ("state", state), ("thrust", thrust), ("extra", extra),
+                            ("meta", meta)):  # fmt: skip
+            object.__setattr__(traj, name, value)
+        return traj
 
     # -- access ---------------------------------------------------------------
     @property

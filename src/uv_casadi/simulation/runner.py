@@ -144,7 +144,8 @@ def simulate(
                 else check_number("t_final", t_final, unit="s", positive=True)
             )
             n = steps_for(t_final, dt)
-            profile = np.tile(arr, (n, 1))
+            profile = np.empty((n, n_thr))
+            profile[:] = arr
         else:
             n = arr.shape[0]
             if t_final is not None:
@@ -201,7 +202,9 @@ def simulate(
     wall = time.perf_counter() - wall0
 
     t = np.arange(n_done + 1) * dt
-    thrust_rows = np.vstack([applied[:n_done], applied[max(n_done - 1, 0)][None, :]])
+    thrust_rows = np.empty((n_done + 1, n_thr))
+    thrust_rows[:n_done] = applied[:n_done]
+    thrust_rows[n_done] = applied[max(n_done - 1, 0)]
     meta: dict[str, Any] = {
         "model": model.describe(),
         "integrator": {
@@ -247,10 +250,8 @@ def simulate(
         partial = Trajectory(t=t[:keep], state=outs[:keep], thrust=thrust_rows[:keep], meta=meta)
         failure.trajectory = partial
         raise failure
-    return Trajectory(
-        t=t, state=outs, thrust=thrust_rows, extra=_actual_thrust(model, states, thrust_rows),
-        meta=meta,
-    )  # fmt: skip
+    extra = _actual_thrust(model, states, thrust_rows)
+    return Trajectory._of_run(t, np.ascontiguousarray(outs), thrust_rows, extra, meta)
 
 
 def _current_profile(model: VehicleModel, current: Any, n: int) -> np.ndarray | None:
@@ -276,10 +277,8 @@ def _current_profile(model: VehicleModel, current: Any, n: int) -> np.ndarray | 
 def _actual_thrust(
     model: VehicleModel, states: np.ndarray, thrust: np.ndarray
 ) -> dict[str, np.ndarray]:
-    """Columns f1_actual.. when saturation or a lag make them differ from f1.."""
-    lo, hi = model.params.thrust_bounds
-    lag = model.params.thruster_time_constant > 0
-    if not lag and not (np.any(np.isfinite(lo)) or np.any(np.isfinite(hi))):
+    """Columns f1_actual.. when a gain, offset, saturation or lag make them differ from f1.."""
+    if model.delivers_commanded_thrust:
         return {}
     n = states.shape[0]
     fn = model.actual_thrust.map(n)

@@ -165,11 +165,10 @@ def test_thrust_gain_and_offset_in_pure_surge() -> None:
     )
     np.testing.assert_allclose(traj["theta"], 0.0, rtol=0, atol=1e-13)
     # the delivered thrust is reported beside the commanded one
-    assert (
-        not traj.extra
-        or "f1_actual" not in traj.extra
-        or np.allclose(traj.extra["f1_actual"][:-1], gain * f[0] + offset)
-    )
+    for i in range(4):
+        np.testing.assert_allclose(
+            traj[f"f{i + 1}_actual"], gain * f[i] + offset[i], rtol=CLOSED_FORM, atol=0
+        )
 
 
 def test_gain_before_saturation() -> None:
