@@ -47,7 +47,7 @@ def wrap_angle(angle: Any) -> np.ndarray:
     Angles already in (-pi, pi] come back unchanged, to the last bit (a tiny
     angle stays tiny; ``-pi`` becomes ``pi``).
     """
-    a = np.ascontiguousarray(angle, dtype=float)
+    a = np.array(angle, dtype=float)  # a contiguous copy, of the same shape
     return a - 2 * np.pi * np.ceil((a - np.pi) / (2 * np.pi))
 
 
