@@ -1,11 +1,10 @@
 """``uv-casadi plan``: the optimal thrust profile to a target pose.
 
 :class:`~uv_casadi.ocp.planner.Planner` checks its options and the request
-(intervals, substeps, objective, solver, bounds, obstacles, waypoints...)
-and names its keyword in the error; :data:`FLAGS` names the flag.  Here
-remain the command line's own checks: numbers typed as text, how many
-there are, degrees, output paths, and the tolerances the planner takes as
-they come.
+(intervals, substeps, objective, solver, bounds, tolerances, obstacles,
+waypoints...) and names its keyword in the error; :data:`FLAGS` names the
+flag.  Here remain the command line's own checks: numbers typed as text, how
+many there are, degrees, output paths.
 """
 
 from __future__ import annotations
@@ -21,7 +20,6 @@ from .common import (
     EXIT_OK,
     Command,
     RequestNotMetError,
-    UsageError,
     check_out_path,
     floats,
     state_from_degrees,
@@ -50,7 +48,6 @@ FLAGS = {
     "compiled": "--compiled",
     "target": "--target",
     "x0": "--start",
-    "start": "--start",  # TRANSITIONAL: Planner.solve's start state before it became x0
     "model": "--params",  # a model the planner cannot take: a thruster lag, from the file
 }
 """The keywords of :class:`~uv_casadi.ocp.planner.Planner` and of its
@@ -88,13 +85,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     tolerance = (0.0, 0.0)
     if args.target_tol:
         position_tol, attitude_tol = floats("--target-tol", args.target_tol, 2)
-        if position_tol < 0 or attitude_tol < 0:
-            raise UsageError.for_flag("--target-tol", "tolerances must be non-negative")
         tolerance = (position_tol, math.radians(attitude_tol))
-    if args.end_speed_tol < 0 or not math.isfinite(args.end_speed_tol):
-        raise UsageError.for_flag(
-            "--end-speed-tol", f"must be non-negative, got {args.end_speed_tol}"
-        )
     check_out_path("--out", args.out)
     check_out_path("--plot", args.plot)
     model = model_from_args(args)
@@ -121,8 +112,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     )
     build_s = time.perf_counter() - t_build
     try:
-        # the start state second, by position: Planner.solve's x0 (formerly start)
-        result = planner.solve(target, start, obstacles=obstacles, waypoints=waypoints)
+        result = planner.solve(target, x0=start, obstacles=obstacles, waypoints=waypoints)
     except InfeasibleRequestError as exc:
         raise RequestNotMetError(exc.reason, heading="cannot plan this", status="refused") from None
     summary = result.summary()
