@@ -14,6 +14,17 @@ same thrust case (section 6.2 case 2, [14, 21, 33, 22] N) for every entry:
 Also checks that all the paths agree on the final state, and, in a second
 process, that a warm cache pays no compilation.
 
+Then the vehicle's numbers at run time (interleaved repeats, medians and
+quartiles), on the ``full`` model:
+
+* a new vehicle's build and first 2000-step simulation, against the same
+  with the numbers compiled in as constants (a new library per vehicle, as
+  before run-time parameters: generate the C, compile it, load it, run);
+* the compiled step with run-time numbers against the same step with the
+  numbers as constants (Euler and quaternion kinematics);
+* ``simulate()`` against its compiled rollout (the restoring, Euler case
+  of the first table).
+
 Run: ``python benchmarks/bench_rollout.py`` (``--quick`` for fewer repeats).
 """
 
@@ -117,6 +128,99 @@ def second_process_cost() -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
+def quartiles(values: list[float]) -> tuple[float, float, float]:
+    q1, med, q3 = np.percentile(values, [25, 50, 75])
+    return float(q1), float(med), float(q3)
+
+
+def runtime_parameters(repeats: int, compile_repeats: int) -> None:
+    """The issue-16 table: run-time numbers against numbers compiled in."""
+    import os
+    import tempfile
+
+    from uv_casadi.simulation import make_step
+    from uv_casadi.simulation.compiled import compile_rollout
+
+    thrust = np.tile(THRUST, (N_STEPS, 1))
+    x0 = np.zeros(12)
+    build_model(VehicleParams(), terms="full")  # the structure, once per process
+    simulate(build_model(VehicleParams(), terms="full"), THRUST, t_final=N_STEPS * DT, dt=DT)
+
+    new_numbers: list[float] = []
+    new_constants: list[float] = []
+    saved = os.environ.get("UV_CASADI_CACHE_DIR")
+    try:
+        for i in range(compile_repeats):
+            params = VehicleParams(cd_axial=0.3 + 1e-4 * (i + 1))
+            t0 = time.perf_counter()
+            model = build_model(params, terms="full")
+            simulate(model, THRUST, t_final=N_STEPS * DT, dt=DT)
+            new_numbers.append(time.perf_counter() - t0)
+            with tempfile.TemporaryDirectory() as tmp:
+                os.environ["UV_CASADI_CACHE_DIR"] = tmp  # a new vehicle: a library of its own
+                t0 = time.perf_counter()
+                model = build_model(params.replace(cd_axial=0.2 + 1e-4 * i), terms="full")
+                kernel = compile_rollout(make_step(model), model.to_euler_state)
+                kernel(model.model_state(x0), thrust, DT)
+                new_constants.append(time.perf_counter() - t0)
+            if saved is None:
+                os.environ.pop("UV_CASADI_CACHE_DIR", None)
+            else:
+                os.environ["UV_CASADI_CACHE_DIR"] = saved
+    finally:
+        if saved is None:
+            os.environ.pop("UV_CASADI_CACHE_DIR", None)
+        else:
+            os.environ["UV_CASADI_CACHE_DIR"] = saved
+    a, b = quartiles(new_numbers), quartiles(new_constants)
+    print()
+    print(
+        f"run-time numbers, full model, {N_STEPS} steps; medians (quartiles) of interleaved repeats"
+    )
+    print(f"{'':52s} {'median (ms)':>12s} {'quartiles (ms)':>18s}")
+    print(f"{'new vehicle: build + first simulate(), run-time p':52s} {a[1] * 1e3:12.2f} "
+          f"{a[0] * 1e3:8.2f}..{a[2] * 1e3:<8.2f}")  # fmt: skip
+    print(f"{'new vehicle: numbers as constants (compile + run)':52s} {b[1] * 1e3:12.2f} "
+          f"{b[0] * 1e3:8.2f}..{b[2] * 1e3:<8.2f}")  # fmt: skip
+    print(f"new vehicle, run-time numbers: {b[1] / a[1]:.0f}x faster "
+          f"({a[1] / b[1] * 100:.1f} % of a compile)")  # fmt: skip
+
+    for kinematics in ("euler", "quaternion"):
+        model = build_model(VehicleParams(), terms="full", kinematics=kinematics)
+        const = compile_rollout(make_step(model), model.to_euler_state)
+        roll = Rollout(model, compiled=True)
+        s0 = model.model_state(x0)
+        numbers = model.numbers
+        ratios, tc, tp = [], [], []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            const(s0, thrust, DT)
+            t1 = time.perf_counter()
+            roll._kernel(s0, thrust, DT, numbers)  # the same C loop, run-time numbers
+            t2 = time.perf_counter()
+            tc.append(t1 - t0)
+            tp.append(t2 - t1)
+            ratios.append((t2 - t1) / (t1 - t0))
+        r = quartiles(ratios)
+        print(f"compiled step, {kinematics:10s}: constants {np.median(tc) * 1e3:.3f} ms, "
+              f"run-time numbers {np.median(tp) * 1e3:.3f} ms, ratio {r[1]:.3f} "
+              f"(quartiles {r[0]:.3f}..{r[2]:.3f})")  # fmt: skip
+
+    model = build_model(VehicleParams(), terms="restoring", kinematics="euler")
+    roll = Rollout(model, compiled=True)
+    ts, tr = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        simulate(model, THRUST, t_final=N_STEPS * DT, dt=DT, compiled=True)
+        t1 = time.perf_counter()
+        roll.run(x0, thrust, DT)
+        t2 = time.perf_counter()
+        ts.append(t1 - t0)
+        tr.append(t2 - t1)
+    print(f"simulate() {np.median(ts) * 1e3:.3f} ms against its compiled rollout "
+          f"{np.median(tr) * 1e3:.3f} ms: {np.median(ts) / np.median(tr):.2f}x")  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats")
@@ -184,6 +288,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"compiled rollout set-up in this process: {t_build * 1e3:.0f} ms")
     print(f"compiled rollout set-up in a second process (warm cache): "
           f"{second_process_cost() * 1e3:.0f} ms")  # fmt: skip
+    runtime_parameters(repeats=40 if args.quick else 200, compile_repeats=2 if args.quick else 5)
     return 0
 
 

@@ -257,6 +257,8 @@ class Rollout:
         self.tableau = _tableau(method)
         self.step = numbers_step(model, self.tableau)
         self._current_at = model.parametric.derived.slice_of("current").start
+        self._bound_step: ca.Function | None = None
+        self._bound_maps: dict[int, ca.Function] = {}
         self._kernel: Any = None
         want = (not _compile_disabled()) if compiled is None else bool(compiled)
         if want:
@@ -281,7 +283,9 @@ class Rollout:
         """Whether the compiled C rollout is in use."""
         return self._kernel is not None
 
-    def _mapaccum(self, n: int) -> ca.Function:
+    def _mapaccum(self, n: int, own_numbers: bool) -> ca.Function:
+        if own_numbers:  # the model's own numbers folded in: fewer operations to interpret
+            return self._bound_mapaccum(n)
         step = self.step
 
         def build() -> ca.Function:
@@ -300,6 +304,27 @@ class Rollout:
             )
 
         return _MAPS.get((self.model.structure, self.tableau, n), build)
+
+    def _bound_mapaccum(self, n: int) -> ca.Function:
+        """The mapaccum of the step bound to the model's numbers (the interpreter's fast case)."""
+        maps = self._bound_maps
+        fn = maps.get(n)
+        if fn is None:
+            if self._bound_step is None:
+                self._bound_step = make_step(self.model, self.tableau)
+            step = self._bound_step
+            acc = step.mapaccum(f"{step.name()}_x{n}", n)
+            x0 = ca.MX.sym("state0", step.size1_in(0))
+            thrust = ca.MX.sym("thrust", step.size1_in(1), n)
+            dt = ca.MX.sym("dt")
+            xs, ys = acc(x0, thrust, ca.repmat(dt, 1, n))
+            fn = ca.Function(
+                f"rollout_{n}", [x0, thrust, dt], [xs, ys], ["state0", "thrust", "dt"],
+                ["states", "euler_states"],
+            )  # fmt: skip
+            if len(maps) < 8:
+                maps[n] = fn
+        return fn
 
     def numbers(self, p: Any = None) -> np.ndarray:
         """The derived numbers of ``p`` (default: the model's own vehicle)."""
@@ -344,12 +369,15 @@ class Rollout:
             outs = np.empty((n + 1, 12))
             states[0] = x0
             outs[0] = self.model.euler_state(x0)
-            if n > 0:
+            if n > 0 and p is None and current is None:
+                xs, ys = self._mapaccum(n, True)(x0, f.T, float(dt))
+            elif n > 0:
                 per_step = np.tile(numbers[:, None], (1, n))
                 if current is not None:
                     at = self._current_at
                     per_step[at : at + 3, :] = np.asarray(current, dtype=float).T
-                xs, ys = self._mapaccum(n)(x0, f.T, float(dt), per_step)
+                xs, ys = self._mapaccum(n, False)(x0, f.T, float(dt), per_step)
+            if n > 0:
                 states[1:] = np.asarray(xs).T
                 outs[1:] = np.asarray(ys).T
             bad = ~np.all(np.isfinite(states), axis=1)

@@ -92,7 +92,10 @@ def test_rollout_runs_another_vehicle(compiled: bool) -> None:
     f = np.tile([14.0, 21.0, 33.0, 22.0], (300, 1))
     via_p = Rollout(paper, compiled=compiled).run(x0, f, 0.01, p=OTHER.to_vector())
     own = Rollout(other, compiled=compiled).run(x0, f, 0.01)
-    np.testing.assert_array_equal(via_p.states, own.states)
+    if compiled:  # the same C loop on the same numbers: the same bits
+        np.testing.assert_array_equal(via_p.states, own.states)
+    else:  # the interpreter folds a model's own numbers into its step: rounding apart
+        np.testing.assert_allclose(via_p.states, own.states, rtol=AGREE, atol=AGREE_ABS)
 
 
 def test_one_compiled_library_serves_a_thousand_vehicles(
