@@ -1,4 +1,4 @@
-"""main() and run(): the exit codes, the error reports, one real subprocess."""
+"""main() and run() (cli/app.py): the exit codes, the error reports, one real subprocess."""
 
 from __future__ import annotations
 
@@ -11,8 +11,23 @@ import pytest
 from cli_run import run
 
 from uv_casadi.cli import main
-from uv_casadi.cli.main import COMMANDS
+from uv_casadi.cli.app import COMMANDS
 from uv_casadi.cli.parser import build_command_line
+
+
+def test_the_entry_points_are_the_functions() -> None:
+    """``uv_casadi.cli:run`` (the console script) and ``main``; no module shadows them."""
+    import uv_casadi.cli
+    from uv_casadi.cli import app
+
+    assert uv_casadi.cli.main is app.main and callable(uv_casadi.cli.main)
+    assert uv_casadi.cli.run is app.run
+
+
+def test_python_dash_m() -> None:
+    ran = subprocess.run([sys.executable, "-m", "uv_casadi", "--version"],
+                         capture_output=True, text=True)  # fmt: skip
+    assert ran.returncode == 0 and ran.stdout.startswith("uv-casadi "), ran.stderr
 
 
 def test_every_subcommand_has_its_module() -> None:
