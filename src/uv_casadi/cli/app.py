@@ -74,7 +74,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             return command.execute(args, argv)
         except InputError as exc:  # the library's check, named by the command's flags
-            raise usage_error(exc, command.flags(args)) from None
+            flags = command.flags(args)
+            raise usage_error(exc, flags, in_radians=command.in_radians) from None
         except SimulationError as exc:
             raise NumericalFailureError(str(exc), time=exc.time) from None
     except CommandError as exc:

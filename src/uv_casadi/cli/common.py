@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -171,14 +171,23 @@ class Command:
     flags : callable
         ``flags(args) -> {python argument: flag}``, the table that names the
         flag of an :class:`~uv_casadi.errors.InputError` from the library.
+    in_radians : frozenset of str
+        The Python arguments whose angles the command converted from the
+        degrees typed (``x0``, ``target``): the library's message shows them
+        in radians, and :func:`usage_error` says so.
     """
 
     execute: Callable[[Any, Sequence[str]], int]
     flags: Callable[[Any], Mapping[str, str]]
+    in_radians: frozenset[str] = frozenset()
 
 
 def usage_error(
-    exc: InputError, flags: Mapping[str, str], *, fallback: str | None = None
+    exc: InputError,
+    flags: Mapping[str, str],
+    *,
+    fallback: str | None = None,
+    in_radians: Collection[str] = (),
 ) -> UsageError:
     """The library's :class:`~uv_casadi.errors.InputError` in the command line's terms.
 
@@ -193,6 +202,10 @@ def usage_error(
     fallback : str, optional
         The flag for an argument the table does not name (e.g. every key of a
         parameter file is ``--params``); the whole message follows it then.
+    in_radians : collection of str, optional
+        Arguments typed in degrees and passed in radians: their message ends
+        with ``(angles in radians)``, since the values it quotes are the
+        converted ones.
 
     Returns
     -------
@@ -203,14 +216,13 @@ def usage_error(
     argument = exc.argument
     source = getattr(exc, "source", None)
     flag = flags.get(argument)
+    note = " (angles in radians)" if argument in in_radians else ""
     if flag is not None:
         detail = exc.detail if source is None else f"{source}: {exc.detail}"
-        return UsageError.for_flag(flag, detail)
-    if argument.startswith("--"):  # TRANSITIONAL: a library message that names its flag
-        return UsageError(str(exc), argument=argument)
+        return UsageError.for_flag(flag, detail + note)
     if fallback is not None:
-        return UsageError.for_flag(fallback, str(exc))
-    return UsageError(str(exc))
+        return UsageError.for_flag(fallback, str(exc) + note)
+    return UsageError(str(exc) + note)
 
 
 _ARGPARSE_FLAG = re.compile(

@@ -161,4 +161,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return EXIT_OK
 
 
-COMMAND = Command(execute=execute, flags=flags)
+IN_RADIANS = frozenset({"target", "x0", "target_tolerance"})
+"""Typed in degrees (``--target``, ``--start``, ``--target-tol``'s attitude), passed in radians."""
+
+COMMAND = Command(execute=execute, flags=flags, in_radians=IN_RADIANS)

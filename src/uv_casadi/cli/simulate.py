@@ -110,4 +110,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return EXIT_OK
 
 
-COMMAND = Command(execute=execute, flags=flags)
+IN_RADIANS = frozenset({"x0"})
+"""Typed in degrees (``--x0``'s angles and rates), passed in radians."""
+
+COMMAND = Command(execute=execute, flags=flags, in_radians=IN_RADIANS)

@@ -36,14 +36,20 @@ def test_the_source_of_the_value_is_kept() -> None:
     )
 
 
-def test_the_transitional_one_message_form() -> None:
-    """``InputError("whole message")``: its first word (colon stripped) is the argument."""
-    err = usage_error(InputError("x0: must have 12 values, got 3"), FLAGS)
-    assert err.message == "argument --x0: must have 12 values, got 3"
-    # a message that already names its flag is kept as it is
-    err = usage_error(InputError("--thrust-file: f.csv is missing columns f4"), FLAGS)
-    assert err.message == "--thrust-file: f.csv is missing columns f4"
-    assert err.argument == "--thrust-file"
+def test_values_typed_in_degrees_are_said_to_be_in_radians() -> None:
+    """The library quotes the converted value: the message says its angles are radians."""
+    exc = InputError("x0", "must be 12 finite numbers (m, rad, m/s, rad/s), got [0.0, 1.5708]")
+    err = usage_error(exc, FLAGS, in_radians={"x0"})
+    assert err.message == f"argument --x0: {exc.detail} (angles in radians)"
+    assert usage_error(exc, FLAGS).message == f"argument --x0: {exc.detail}"
+    other = usage_error(InputError("dt", "must be positive"), FLAGS, in_radians={"x0"})
+    assert other.message == "argument --dt: must be positive"
+
+
+def test_a_message_is_not_taken_for_a_flag() -> None:
+    """The library names Python arguments only; an unknown one is not a flag of ours."""
+    err = usage_error(InputError("--thrust-file", "is not a Python argument"), FLAGS)
+    assert err.argument is None and err.message == "--thrust-file is not a Python argument"
 
 
 def test_arguments_the_table_does_not_name() -> None:

@@ -178,4 +178,16 @@ def test_every_keyword_of_the_table_names_its_flag(
 
     monkeypatch.setattr(uv_casadi.ocp, "Planner", refuse)
     ran = run(capsys, "plan", "--target", "5,0,0,0,0,0")
-    assert ran.err == f"uv-casadi: error: argument {flag}: is not what was expected\n"
+    note = " (angles in radians)" if argument in plan_command.IN_RADIANS else ""
+    assert ran.err == f"uv-casadi: error: argument {flag}: is not what was expected{note}\n"
+
+
+def test_an_attitude_typed_in_degrees_is_quoted_in_radians(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """-5 deg of --target-tol comes back as the planner's -0.0873: the message says radians."""
+    ran = run(capsys, "plan", "--target", "5,0,0,0,0,0", "--target-tol", "0.1,-5", *QUICK)
+    assert_bad_input(ran, "--target-tol")
+    assert ran.err.startswith("uv-casadi: error: argument --target-tol: ")
+    assert "-0.0872664" in ran.err and ran.err.endswith(" (angles in radians)\n")
+    assert {"target", "x0", "target_tolerance"} <= plan_command.IN_RADIANS

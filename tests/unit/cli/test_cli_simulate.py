@@ -84,7 +84,8 @@ def test_every_argument_of_the_table_names_its_flag(
 
     monkeypatch.setattr(uv_casadi.simulation.runner, "simulate", refuse)
     ran = run(capsys, *THRUST)
-    assert ran.err == f"uv-casadi: error: argument {flag}: is not what was expected\n"
+    note = " (angles in radians)" if argument in simulate_command.IN_RADIANS else ""
+    assert ran.err == f"uv-casadi: error: argument {flag}: is not what was expected{note}\n"
 
 
 def test_the_thrust_of_a_thrust_file_is_named_by_the_file(
