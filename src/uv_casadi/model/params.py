@@ -416,14 +416,41 @@ class VehicleParams:
         """Linear damping coefficients in use, -[X_u, Y_v, Z_w, K_p, M_q, N_r]."""
         if self.damping_linear is not None:
             return np.array(self.damping_linear)
-        # roll: 2 zeta sqrt(W h (Ixx + A44)) for the roll pendulum's damping ratio
-        wh = max(self.weight * self.h_cb, 0.0)
-        k_p = (
-            2
-            * ROLL_DAMPING_RATIO_DEFAULT
-            * math.sqrt(wh * (self.Ixx + self.added_mass_diagonal[3]))
-        )
+        # roll: K_p = 2 zeta sqrt(k_phi I_eff) gives the roll pendulum its damping ratio
+        k_p = 2 * ROLL_DAMPING_RATIO_DEFAULT * math.sqrt(self.roll_stiffness * self.roll_inertia)
         return np.array([0.0, 0.0, 0.0, k_p, 0.0, 0.0])
+
+    @property
+    def roll_stiffness(self) -> float:
+        """Restoring roll moment per radian at rest, k_phi = W z_g - B z_b (N m/rad); >= 0.
+
+        From g(eta) (eq. 10): the roll moment of weight and buoyancy is
+        -((W r_g - B r_b) x R^T e_z)_x, whose slope in phi at rest is
+        W z_g - B z_b; for the paper's vehicle (CG at the origin, CB h above)
+        it is W h.  Zero (no pendulum) when the CB is not above the CG.
+        """
+        z_b = self.center_of_buoyancy[2]
+        return max(self.weight * self.r_g[2] - self.buoyancy_force * z_b, 0.0)
+
+    @property
+    def roll_inertia(self) -> float:
+        """Effective inertia of the roll pendulum at rest (kg m^2), added mass included.
+
+        Roll couples through the mass matrix M = M_RB + M_A to the motions that
+        have no stiffness at rest (surge, sway, heave, yaw): with those free, the
+        roll equation has the inertia M_rr - M_rf M_ff^-1 M_fr (a Schur
+        complement), which is Ixx + A44 for the CG at the origin and less than
+        Ixx + A44 + m z_g^2 when the CG sits below it (the hull sways as it rolls).
+        """
+        m = self.mass
+        s = np.array([[0.0, -self.r_g[2], self.r_g[1]],
+                      [self.r_g[2], 0.0, -self.r_g[0]],
+                      [-self.r_g[1], self.r_g[0], 0.0]])  # fmt: skip
+        mass = np.block([[m * np.eye(3), -m * s], [m * s, self.inertia_matrix() - m * s @ s]])
+        mass = mass + np.diag(self.added_mass_diagonal)
+        free = [0, 1, 2, 5]
+        m_rf = mass[3, free]
+        return float(mass[3, 3] - m_rf @ np.linalg.solve(mass[np.ix_(free, free)], m_rf))
 
     def to_vector(self) -> np.ndarray:
         """The vehicle's numbers as the vector ``p`` of the model Functions.

@@ -167,6 +167,10 @@ TERMS: dict[str, str] = {
     "damping": "damping D(nu_r) nu_r: linear, axial and cross-flow drag, hull body lift",
     "current": "constant irrotational ocean current (params.current, NED), through nu_r",
 }
+# Galilean invariance: with ``coriolis`` on, a hull in a constant current moves through the
+# water as it would in still water (tests/unit/model/test_current.py).  Without it the body
+# velocity turns with the hull (as in the paper's eq. 18), which no uniform current can
+# leave invariant: a hull turning in a current then slides sideways through the water.
 """Model terms by name, each switchable on its own (DESIGN.md, "Model terms")."""
 
 PRESETS: dict[str, tuple[str, ...]] = {

@@ -8,7 +8,8 @@ import pytest
 from uv_casadi import Trajectory, VehicleModel, VehicleParams, build_model, simulate
 from uv_casadi.model.kinematics import rotation_matrices
 
-ENERGY_DRIFT = 1e-6
+ENERGY_DRIFT = 1e-6  # the model conserves it: RK4 at dt = 5 ms drifts by about 5e-8
+ROLL_DAMPING = 1e-3  # the roll mode's damping ratio against the 0.1 it is sized for
 SAME = 1e-12  # the same quantity by two constructions, to rounding
 TERMINAL = 1e-9  # 40 s = many time constants: the terminal speed is reached to this
 CURRENT_CLOSED_FORM = 1e-9  # RK4, dt = 0.01, on the 1/(1 + k t) relative surge speed
@@ -41,9 +42,31 @@ def test_energy_conserved_with_added_mass_and_coriolis(kinematics: str) -> None:
     model = build_model(p, terms=CONSERVATIVE, kinematics=kinematics)
     for _ in range(5):
         x0 = random_state(0.3)
-        traj = simulate(model, np.zeros(4), t_final=10.0, dt=0.01, x0=x0)
+        traj = simulate(model, np.zeros(4), t_final=10.0, dt=0.005, x0=x0)
         e = energies(model, traj)
         assert np.ptp(e) / abs(e[0]) < ENERGY_DRIFT
+
+
+@pytest.mark.parametrize(
+    "params",
+    [VehicleParams(), VehicleParams(r_b=(0.0, 0.0, -0.03)), VehicleParams(r_g=(0.0, 0.0, 0.01)),
+     VehicleParams(r_g=(0.02, 0.0, 0.01), r_b=(0.01, 0.0, -0.02), buoyancy=285.0)],
+    ids=["paper", "cb-offset", "cg-offset", "cg-and-cb-offset"],
+)  # fmt: skip
+def test_roll_damping_gives_the_roll_mode_its_damping_ratio(params: VehicleParams) -> None:
+    """The default roll damping is sized from the roll stiffness W z_g - B z_b and the roll
+    inertia with sway free, so the linearised roll eigenpair at rest has zeta = 0.1."""
+    from uv_casadi.analysis import linearize, modes
+    from uv_casadi.model.hydrodynamics import ROLL_DAMPING_RATIO_DEFAULT
+
+    roll = [
+        m for m in modes(linearize(build_model(params, terms="full")))
+        if m.eigenvalue.imag > 1e-9 and m.motions and m.motions[0] == "roll"
+    ]  # fmt: skip
+    assert len(roll) == 1
+    assert roll[0].damping_ratio == pytest.approx(
+        ROLL_DAMPING_RATIO_DEFAULT, rel=0, abs=ROLL_DAMPING
+    )
 
 
 def test_mass_matrix_is_m_rb_plus_m_a() -> None:
