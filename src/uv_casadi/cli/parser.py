@@ -267,7 +267,19 @@ def _plan(cmd: CommandFlags) -> None:
 
 
 def _params(cmd: CommandFlags) -> None:
-    cmd.value("--params", help="a parameter file to read, check and print in full")
+    cmd.value("--params", help="a parameter file to read, check and print (in full, or as p)")
+    cmd.switch(
+        "--vector",
+        help="print the vehicle as the vector p instead: the run-time input of every model "
+        "Function (one compiled model serves every vehicle), a table of index, name, unit "
+        "(SI) and value (inf/-inf: unbounded thrust)",
+    )
+    cmd.switch(
+        "--json",
+        help='with --vector: one JSON object {"command": "params", "layout": [{"index", '
+        '"name", "unit", "value"}, ...], "size": N}; unbounded thrust bounds are the strings '
+        '"inf" and "-inf" (strict JSON has no infinity)',
+    )
 
 
 _SUBCOMMANDS = {
@@ -300,9 +312,12 @@ _SUBCOMMANDS = {
     ),
     "params": (
         _params,
-        "print the default vehicle's full parameter file (TOML)",
+        "print the default vehicle's full parameter file (TOML), or its vector p",
         "Print the complete TOML parameter file of the default vehicle (or of "
-        "--params FILE, resolved), every coefficient with its unit.",
+        "--params FILE, resolved), every coefficient with its unit. With --vector, print "
+        "the same vehicle as the vector p of its numbers, in the order of "
+        "uv_casadi.model.parameter_layout: p is the run-time input of every model Function, "
+        "so one compiled model serves every vehicle (VehicleParams.to_vector / from_vector).",
     ),
 }
 
