@@ -24,6 +24,7 @@ from importlib.metadata import PackageNotFoundError, version
 
 from . import _compat
 from .errors import (
+    CacheWarning,
     CompilationError,
     CompilerWarning,
     EulerSingularityError,
@@ -66,6 +67,7 @@ __all__ = [
     "RK4",
     "TERMS",
     "ButcherTableau",
+    "CacheWarning",
     "CompilationError",
     "CompilerWarning",
     "EulerSingularityError",

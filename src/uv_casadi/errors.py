@@ -15,7 +15,7 @@ Every error raised on purpose is a :class:`UvCasadiError`:
   generated code did not build or load.
 
 :class:`CompilerWarning` says that the interpreted code is used instead of
-compiled code.
+compiled code; :class:`CacheWarning` that a damaged cache entry is rebuilt.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = [
+    "CacheWarning",
     "CompilationError",
     "CompilerWarning",
     "EulerSingularityError",
@@ -131,6 +132,10 @@ class EulerSingularityError(SimulationError):
 
 class CompilationError(UvCasadiError, RuntimeError):
     """No working C compiler, or the generated code did not build or load."""
+
+
+class CacheWarning(UserWarning):
+    """A damaged entry of the compiled-code cache was found and is built again."""
 
 
 class CompilerWarning(UserWarning):

@@ -45,6 +45,9 @@ class ModelStructure:
         Gauss-Legendre points per half hull of the cross-flow integral.
     cg_at_origin : bool
         The centre of gravity at the body origin: M_RB is diagonal.
+    saturation : bool
+        Some thrust bound is finite: the delivered thrust is clipped (without
+        one the right-hand side has no clip at all, and no kink).
     """
 
     terms: tuple[str, ...]
@@ -53,6 +56,7 @@ class ModelStructure:
     lag: bool
     strip_points: int
     cg_at_origin: bool
+    saturation: bool = False
 
 
 class VehicleNumbers:

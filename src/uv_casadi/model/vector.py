@@ -19,7 +19,8 @@ current.
 
 Structure (a different value is a different model, built and compiled once
 per structure): the model's terms and kinematics; the number of thrusters;
-whether a thruster lag is on (it adds states); the number of Gauss points of
+whether a thruster lag is on (it adds states); whether any thrust bound is
+finite (the saturation's clip); the number of Gauss points of
 the cross-flow integral (``strip_points``); whether the centre of gravity is
 at the origin (then the mass matrix is diagonal and the model divides by
 its diagonal instead of multiplying by a full inverse).

@@ -229,6 +229,7 @@ def structure_of(params: VehicleParams, terms: Sequence[str], kinematics: str) -
         lag=params.thruster_time_constant > 0,
         strip_points=params.strip_points,
         cg_at_origin=all(v == 0.0 for v in params.r_g),
+        saturation=bool(np.any(np.isfinite(np.concatenate(params.thrust_bounds)))),
     )
 
 
@@ -275,8 +276,10 @@ class ParametricModel:
             rot = rotation_from_quaternion(quat)
             att_dot = quaternion_rate_matrix(quat) @ omega
 
-        # thrust: gain and offset, saturation (+-inf: none), an optional first-order lag
-        commanded = ca.fmin(ca.fmax(d.gain * thrust + d.offset, d.thrust_min), d.thrust_max)
+        # thrust: gain and offset, saturation (where bounded), an optional first-order lag
+        commanded = d.gain * thrust + d.offset
+        if structure.saturation:
+            commanded = ca.fmin(ca.fmax(commanded, d.thrust_min), d.thrust_max)
         actual = state[n_pose:] if structure.lag else commanded
         tau = d.thrust_matrix @ actual
 
@@ -398,6 +401,18 @@ class ParametricModel:
                 "has the centre of gravity off the origin, but this model was built with it "
                 "at the origin (a diagonal mass matrix): build the model of "
                 "VehicleParams.from_vector(p)",
+            )
+        bounds = np.concatenate(
+            [
+                arr[self.layout.entry(k).slice]
+                for k in ("thrusters.thrust_min", "thrusters.thrust_max")
+            ]
+        )
+        if not s.saturation and np.any(np.isfinite(bounds)):
+            raise InputError(
+                name,
+                "has a finite thrust bound, but this model was built without saturation: "
+                "build the model of VehicleParams.from_vector(p)",
             )
         tau = float(arr[self.layout.entry("thrusters.time_constant").slice][0])
         if (tau > 0) != s.lag:

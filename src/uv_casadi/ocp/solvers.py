@@ -227,7 +227,8 @@ def outcome_message(
     newton_reason : str or None
         Why the Newton corrector gave up, when it was tried and did.
     one_way_reason : str
-        :func:`~uv_casadi.ocp.feasibility.one_way_reason`, for an infeasible verdict.
+        :func:`~uv_casadi.ocp.feasibility.one_way_reason`, appended to any failure
+        (empty unless the thrust is one-way).
     """
     if success and method == "newton":
         return f"Newton corrector converged in {iterations} steps"
@@ -243,4 +244,4 @@ def outcome_message(
         ) + one_way_reason
     return (
         f"not converged: {solver.upper()} status {status}, constraint violation {max_violation:.2e}"
-    )
+    ) + one_way_reason

@@ -7,7 +7,11 @@ straight into numpy arrays.  One compiled library serves every N and dt.
 
 The library is cached on disk under a name made from the SHA-256 of its
 source and the compiler flags, so only the first process that needs it pays
-the compilation (and a machine with a warm cache needs no compiler):
+the compilation (and a machine with a warm cache needs no compiler).  The
+SHA-256 of the library itself is recorded beside it (``.so.sha256``) and
+checked before every load, so a truncated or damaged file is never loaded
+(the loader would crash): it is rebuilt, with a
+:class:`~uv_casadi.errors.CacheWarning` that says so.
 
 * ``$UV_CASADI_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/uv_casadi``, else
   ``~/.cache/uv_casadi``;
@@ -32,6 +36,7 @@ import shutil
 import subprocess
 import tempfile
 import threading
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -39,7 +44,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..errors import CompilationError
+from ..errors import CacheWarning, CompilationError
 
 __all__ = [
     "CompilationError",
@@ -300,8 +305,41 @@ def build_library(
         except OSError as exc:
             raise CompilationError(f"no cache folder can be made: {exc}") from exc
     library = folder / f"{stem}_{key}.so"
+    digest = _digest_path(library)
+    problem = None
     if library.exists():
-        return library
+        problem = _damage(library, digest)
+        if problem is None:
+            return library
+        warnings.warn(
+            f"the cached library {library.name} in {folder} is damaged ({problem}); "
+            "building it again",
+            CacheWarning,
+            stacklevel=2,
+        )
+        for path in (library, digest):
+            path.unlink(missing_ok=True)
+    try:
+        _compile(source, library, digest, folder, stem, key, cflags)
+    except CompilationError as exc:
+        if problem is None:
+            raise
+        raise CompilationError(
+            f"the cached {library.name} was damaged ({problem}) and cannot be rebuilt: {exc}"
+        ) from exc
+    return library
+
+
+def _compile(
+    source: str | Callable[[], str],
+    library: Path,
+    digest: Path,
+    folder: Path,
+    stem: str,
+    key: str,
+    cflags: tuple[str, ...],
+) -> None:
+    """Build ``library`` (and its digest) in ``folder``, whole or not at all."""
     cc = _compiler()
     text = source() if callable(source) else source
     staged = folder / f".{library.name}.{os.getpid()}.{threading.get_ident()}.tmp"
@@ -323,14 +361,46 @@ def build_library(
             if proc.returncode != 0:
                 first = (proc.stderr.strip().splitlines() or ["(no message)"])[0]
                 raise CompilationError(f"{cc} failed: {first}")
-            # atomic: another process may be building the same library
+            # atomic: another process may be building the same library.  The digest
+            # goes first: a library in the cache always has the digest it is checked by.
             shutil.copyfile(out, staged)
+            staged_digest = staged.with_name(staged.name + ".sha256")
+            staged_digest.write_text(_sha256(staged) + "\n")
+            os.replace(staged_digest, digest)
             os.replace(staged, library)
     except OSError as exc:
         raise CompilationError(f"cannot write the library into {folder}: {exc}") from exc
     finally:
         staged.unlink(missing_ok=True)
-    return library
+        staged.with_name(staged.name + ".sha256").unlink(missing_ok=True)
+
+
+def _digest_path(library: Path) -> Path:
+    return library.with_name(library.name + ".sha256")
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _damage(library: Path, digest: Path) -> str | None:
+    """Why a cached library must not be loaded (a truncated file crashes the loader), or None."""
+    try:
+        expected = digest.read_text().strip()
+    except OSError:
+        return "no digest beside it"
+    try:
+        actual = _sha256(library)
+    except OSError as exc:
+        return f"unreadable: {exc.strerror or exc}"
+    if actual != expected:
+        size = library.stat().st_size
+        return f"its SHA-256 does not match the digest recorded when it was built ({size} bytes)"
+    return None
 
 
 def nlp_source(solver: ca.Function) -> str:

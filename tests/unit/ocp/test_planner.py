@@ -106,11 +106,16 @@ ONE_WAY_OTHERS = [
 ]  # fmt: skip
 
 
+LOCAL_FAILURES = ("Infeasible_Problem_Detected", "Error_In_Step_Computation", "Restoration_Failed")
+
+
 def test_one_way_thrust_on_the_full_model(full: VehicleModel) -> None:
     """0..40 N: only drag slows the vehicle, so the end speed has a tolerance and the horizon
     is long.  Targets ahead (with room to coast) succeed; behind, to the side, a depth change
-    close ahead, a heading reversal on the spot either succeed or are reported infeasible
-    with the one-way reason (a local verdict: IPOPT's restoration phase)."""
+    close ahead, a heading reversal on the spot either succeed or fail with the one-way
+    reason: IPOPT's verdict there is local (its restoration phase declares the problem
+    infeasible, or fails in a step), and which one it gives moves with the last bits of the
+    model's arithmetic."""
     planner = Planner(full, intervals=30, t_final=60.0, substeps=2, thrust_min=0.0,
                       thrust_max=40.0, end_speed_tolerance=0.25,
                       target_tolerance=(0.05, D(2)))  # fmt: skip
@@ -125,7 +130,7 @@ def test_one_way_thrust_on_the_full_model(full: VehicleModel) -> None:
             assert np.linalg.norm(end[:3] - np.array(target[:3])) <= 0.05 * np.sqrt(3) + 1e-6
         else:
             assert target in ONE_WAY_OTHERS, f"a target ahead failed: {target}: {result.message}"
-            assert result.status == "Infeasible_Problem_Detected", result.message
+            assert result.status in LOCAL_FAILURES, result.message
             assert "one-way thrust" in result.message and "nothing but drag" in result.message
             assert "coasting from 1 m/s down to 0.25 m/s takes 8.5 m" in result.message
     succeeded = [t for t, status in outcomes if status == "Solve_Succeeded"]

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uv_casadi import CompilationError, UvCasadiError, VehicleModel, make_step
+from uv_casadi import CacheWarning, CompilationError, UvCasadiError, VehicleModel, make_step
 from uv_casadi.simulation import Rollout
 from uv_casadi.simulation.compiled import (
     CFLAGS,
@@ -111,7 +111,8 @@ def test_second_build_loads_from_the_cache_without_a_compiler(
 ) -> None:
     """A new step Function of the same model hashes to the same library: no compilation."""
     before = libraries(built.cache)
-    assert before == [built.kernel.library.name] and before[0].endswith(".so")
+    name = built.kernel.library.name
+    assert before == [name, name + ".sha256"] and name.endswith(".so")
     monkeypatch.setenv("UV_CASADI_CACHE_DIR", str(built.cache))
     monkeypatch.setenv("CC", NO_COMPILER)  # any compilation would now fail
     again = compile_rollout(make_step(built.model), built.model.to_euler_state)
@@ -155,7 +156,10 @@ def test_cache_key_is_source_and_flags(tmp_path: Path, monkeypatch: pytest.Monke
     changed_flags = build_library(TINY_C, "uv_tiny", (*CFLAGS, "-DUV_OTHER"))
     names = {first, by_print, changed_source, changed_flags}
     assert len(names) == 4
-    assert libraries(tmp_path) == sorted(p.name for p in names)  # nothing staged left over
+    # nothing staged left over: each library and its digest
+    assert libraries(tmp_path) == sorted(
+        [p.name for p in names] + [p.name + ".sha256" for p in names]
+    )
 
 
 def test_broken_compiler_is_a_compilation_error(
@@ -216,3 +220,42 @@ def test_nan_thrust_stops_the_loop(built: Built) -> None:
 def test_thrust_of_the_wrong_shape_is_refused(built: Built) -> None:
     with pytest.raises(ValueError, match=r"\(N, 4\)"):
         built.kernel(built.model.model_state(np.zeros(12)), np.zeros((5, 3)), DT)
+
+
+@pytest.mark.parametrize("damage", ["truncated", "empty", "no digest", "garbage"])
+def test_a_damaged_cache_entry_is_rebuilt_not_loaded(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, damage: str
+) -> None:
+    """A truncated library would crash the loader (a bus error): the digest recorded beside
+    it is checked first, and a damaged entry is built again with a CacheWarning."""
+    monkeypatch.setenv("UV_CASADI_CACHE_DIR", str(tmp_path))
+    library = build_library(TINY_C, "uv_tiny", CFLAGS)
+    digest = library.with_name(library.name + ".sha256")
+    good = library.read_bytes()
+    if damage == "truncated":
+        library.write_bytes(good[: len(good) // 3])
+    elif damage == "empty":
+        library.write_bytes(b"")
+    elif damage == "no digest":
+        digest.unlink()
+    else:
+        library.write_bytes(b"\x7fELF" + bytes(len(good) - 4))
+    with pytest.warns(CacheWarning, match="damaged"):
+        again = build_library(TINY_C, "uv_tiny", CFLAGS)
+    assert again == library and library.read_bytes() == good
+    assert ctypes.CDLL(str(library)).uv_answer() == 42
+    # and once rebuilt, it loads with no warning and no compiler
+    monkeypatch.setenv("CC", NO_COMPILER)
+    assert build_library(TINY_C, "uv_tiny", CFLAGS) == library
+
+
+def test_a_damaged_entry_without_a_compiler_says_what_happened(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("UV_CASADI_CACHE_DIR", str(tmp_path))
+    library = build_library(TINY_C, "uv_tiny", CFLAGS)
+    library.write_bytes(b"")
+    monkeypatch.setenv("CC", NO_COMPILER)
+    with pytest.warns(CacheWarning), pytest.raises(CompilationError, match="damaged"):
+        build_library(TINY_C, "uv_tiny", CFLAGS)
+    assert not library.exists()  # never loaded, and not left to crash the next run
