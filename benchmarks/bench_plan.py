@@ -68,12 +68,16 @@ def plain_opti(model: Any) -> tuple[ca.Opti, float]:
     guess[:6] = np.outer(TARGET, s)
     opti.set_initial(x, guess)
     opti.set_initial(u, 0)
-    opts = {"expand": True, "print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
+    opts: dict[str, Any] = {
+        "expand": True, "print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+    }  # fmt: skip
     opti.solver("ipopt", opts)
     return opti, time.perf_counter() - t0
 
 
-def interleaved(paths: dict[str, Callable[[], tuple[int, float]]], rounds: int) -> dict:  # type: ignore[type-arg]
+def interleaved(
+    paths: dict[str, Callable[[], tuple[int, float]]], rounds: int
+) -> dict[str, tuple[float, int, float]]:
     """Best time, iterations and cost of each path over ``rounds`` interleaved rounds."""
     best: dict[str, tuple[float, int, float]] = {}
     for _ in range(rounds):

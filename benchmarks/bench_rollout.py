@@ -34,6 +34,7 @@ import argparse
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -88,7 +89,7 @@ def numpy_rk4(p: VehicleParams, x0: np.ndarray, n: int, dt: float) -> np.ndarray
     return out
 
 
-def best_time(fn, repeats: int) -> float:
+def best_time(fn: Callable[[], object], repeats: int) -> float:
     best = float("inf")
     for _ in range(repeats):
         t0 = time.perf_counter()

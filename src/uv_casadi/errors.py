@@ -58,14 +58,8 @@ class InputError(UvCasadiError, ValueError):
     when there is a source; the three stay available as attributes.
     """
 
-    def __init__(
-        self, argument: str, detail: str | None = None, *, source: str | None = None
-    ) -> None:
+    def __init__(self, argument: str, detail: str, *, source: str | None = None) -> None:
         message = f"{argument} {detail}"
-        if detail is None:  # TRANSITIONAL: a whole message; removed once every caller names
-            message = argument
-            head, _, detail = argument.partition(" ")
-            argument = head.rstrip(":")
         super().__init__(f"{source}: {message}" if source else message)
         self.argument = argument
         self.detail = detail
@@ -76,7 +70,7 @@ class InputError(UvCasadiError, ValueError):
 
 
 def _rebuild_input_error(
-    cls: type[InputError], argument: str, detail: str | None, source: str | None
+    cls: type[InputError], argument: str, detail: str, source: str | None
 ) -> InputError:
     return cls(argument, detail, source=source)
 

@@ -8,11 +8,12 @@ import sys
 from pathlib import Path
 
 import pytest
-from cli_run import run
 
 from uv_casadi.cli import main
 from uv_casadi.cli.app import COMMANDS
 from uv_casadi.cli.parser import build_command_line
+
+from .cli_run import run
 
 
 def test_the_entry_points_are_the_functions() -> None:

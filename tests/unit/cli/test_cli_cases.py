@@ -7,12 +7,13 @@ import re
 from pathlib import Path
 
 import pytest
-from cli_run import assert_bad_input, assert_json_error, run
 
 import uv_casadi.simulation.runner
 from uv_casadi import Trajectory
 from uv_casadi.cli import cases as cases_command
 from uv_casadi.errors import InputError
+
+from .cli_run import assert_bad_input, assert_json_error, run
 
 
 @pytest.mark.parametrize(

@@ -6,11 +6,12 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from cli_run import assert_bad_input, assert_json_error, run
 
 import uv_casadi.analysis.trim
 from uv_casadi.cli import linearize as linearize_command
 from uv_casadi.errors import InputError
+
+from .cli_run import assert_bad_input, assert_json_error, run
 
 
 def test_linearize_json(capsys: pytest.CaptureFixture[str]) -> None:

@@ -6,10 +6,11 @@ import json
 from pathlib import Path
 
 import pytest
-from cli_run import run
 
 from uv_casadi import build_model
 from uv_casadi.cli.output import command_line, sidecar_record, write_with_sidecar
+
+from .cli_run import run
 
 BASE_KEYS = ["file", "package", "version", "command", "model", "params", "current"]
 """What every sidecar of a model's file begins with, in this order."""

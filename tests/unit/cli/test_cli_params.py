@@ -8,11 +8,12 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from cli_run import assert_bad_input, assert_json_error, run
 
 from uv_casadi import VehicleParams
 from uv_casadi.model import parameter_layout
 from uv_casadi.model.paramfile import load_params
+
+from .cli_run import assert_bad_input, assert_json_error, run
 
 SURGE_RTOL = 1e-12  # u = F t / m exactly in the ideal model (RK4 is exact on a line)
 

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import pytest
-from cli_run import assert_bad_input, assert_json_error, run
 
 from uv_casadi import __version__
 from uv_casadi.cli.common import UsageError
 from uv_casadi.cli.parser import build_command_line, join_negative_values
+
+from .cli_run import assert_bad_input, assert_json_error, run
 
 COMMAND_LINE = build_command_line()
 REQUIRED = {"simulate": ["--thrust", "1,2,3,4"], "plan": ["--target", "1,0,0,0,0,0"]}

@@ -7,12 +7,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_run import assert_bad_input, assert_json_error, run
 
 import uv_casadi.ocp
 from uv_casadi import CompilerWarning, Trajectory
 from uv_casadi.cli import plan as plan_command
 from uv_casadi.errors import InputError
+
+from .cli_run import assert_bad_input, assert_json_error, run
 
 TARGET_POSITION_TOL = 0.01  # m: the plan re-simulated at a coarser step reaches its target
 TARGET_YAW_TOL = 0.5  # deg

@@ -8,12 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_run import HEADER, assert_bad_input, assert_json_error, run
 
 import uv_casadi.simulation.runner
 from uv_casadi import Trajectory, build_model, simulate
 from uv_casadi.cli import simulate as simulate_command
 from uv_casadi.errors import InputError
+
+from .cli_run import HEADER, assert_bad_input, assert_json_error, run
 
 STATE_ATOL = 1e-12  # the same RK4 run, through the CLI or from Python
 RE_SIMULATED_ATOL = 1e-12  # x0 through the CSV's Euler angles and back to a quaternion

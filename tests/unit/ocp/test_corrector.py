@@ -9,11 +9,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 import pytest
-from ocp_checks import TARGET, D, kkt_error, params_for
 
 from uv_casadi import InputError, VehicleModel
 from uv_casadi.ocp import NewtonCorrector, NotBandedError, Planner, PlanResult, planner_for
 from uv_casadi.ocp.solvers import DERIVATIVES
+
+from .ocp_checks import TARGET, D, kkt_error, params_for
 
 NEW = [11, 4, 2.5, 0, 0, D(40)]  # 1.5 m and 5 deg from TARGET
 SHORT: dict[str, Any] = {"intervals": 30, "t_final": 15.0, "substeps": 2}

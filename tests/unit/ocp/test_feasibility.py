@@ -6,11 +6,12 @@ import math
 
 import numpy as np
 import pytest
-from ocp_checks import TARGET, D
 
 from uv_casadi import VehicleModel, VehicleParams, build_model
 from uv_casadi.ocp import InfeasibleRequestError, PlanOptions, PlanProblem, PlanRequest, plan
 from uv_casadi.ocp.feasibility import check_request, one_way_reason, reach
+
+from .ocp_checks import TARGET, D
 
 
 def test_impossible_requests_are_refused_in_words(ideal: VehicleModel, full: VehicleModel) -> None:

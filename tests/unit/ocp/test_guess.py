@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ocp_checks import TARGET, D
 
 from uv_casadi import VehicleModel
 from uv_casadi.ocp import Planner, planner_for
 from uv_casadi.ocp.guess import detour
+
+from .ocp_checks import TARGET, D
 
 
 def test_the_guess_goes_from_x0_to_the_target(restoring: VehicleModel) -> None:

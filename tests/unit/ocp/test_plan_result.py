@@ -6,11 +6,12 @@ import dataclasses
 
 import numpy as np
 import pytest
-from ocp_checks import D, resimulate
 
 from uv_casadi import InputError, VehicleModel
 from uv_casadi.ocp import Planner, PlanResult, PlanSolution, planner_for
 from uv_casadi.ocp.result import resimulation_error
+
+from .ocp_checks import D, resimulate
 
 
 @pytest.fixture(scope="module")

@@ -6,12 +6,13 @@ from typing import Any
 
 import numpy as np
 import pytest
-from ocp_checks import ATT_TOL, POS_TOL, TARGET, D, geodesic, resimulate
 
 from uv_casadi import InputError, VehicleModel, VehicleParams, build_model
 from uv_casadi.caching import BoundedCache
 from uv_casadi.ocp import PLANNERS, InfeasibleRequestError, Planner, plan, planner_for
 from uv_casadi.ocp import planner as planner_module
+
+from .ocp_checks import ATT_TOL, POS_TOL, TARGET, D, geodesic, resimulate
 
 SUITE = [
     (8, 0, 0, 0, 0, 0), (-8, 0, 0, 0, 0, 0), (0, 8, 0, 0, 0, 0), (0, -8, 0, 0, 0, 0),

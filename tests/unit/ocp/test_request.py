@@ -6,11 +6,12 @@ import warnings
 
 import numpy as np
 import pytest
-from ocp_checks import D
 
 from uv_casadi import InputError
 from uv_casadi.ocp import PlanOptions, PlanRequest
 from uv_casadi.ocp.request import UNSET, resolve_x0
+
+from .ocp_checks import D
 
 OPTIONS = PlanOptions(intervals=20, obstacles=1, waypoints=(0.5,))
 

@@ -10,12 +10,13 @@ from typing import Any
 
 import numpy as np
 import pytest
-from ocp_checks import TARGET, D
 
 from uv_casadi import CompilationError, CompilerWarning, VehicleModel
 from uv_casadi.ocp import Planner, planner_for
 from uv_casadi.ocp.solvers import cold_options, outcome_message, solver_status, warm_options
 from uv_casadi.simulation import compiled as compiled_module
+
+from .ocp_checks import TARGET, D
 
 
 def test_fatrop_and_ipopt_find_the_same_reference_plan(restoring: VehicleModel) -> None:

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ocp_checks import D
 
 from uv_casadi import VehicleModel, VehicleParams, build_model
 from uv_casadi.ocp import PITCH_LIMIT, Layout, PlanOptions, PlanProblem, Transcription
+
+from .ocp_checks import D
 
 
 def test_the_layout_packs_stage_by_stage() -> None:
