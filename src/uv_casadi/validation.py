@@ -9,6 +9,7 @@ before doing any work; nothing further in is validated again.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Iterable
 from typing import Any
 
@@ -17,9 +18,12 @@ import numpy as np
 from .errors import InputError
 
 __all__ = [
+    "ANGLE_LIMIT",
+    "available_memory",
     "check_choice",
     "check_instance",
     "check_integer",
+    "check_memory",
     "check_number",
     "check_pose_or_state",
     "check_state",
@@ -63,6 +67,8 @@ def check_number(
     expected = f"must be a {sign}{fin}number{_unit(unit)}"
     if isinstance(value, (bool, np.bool_, str, bytes, complex, np.complexfloating)):
         raise InputError(name, f"{expected}, got {value!r}")
+    if isinstance(value, np.floating) and value.dtype.itemsize < 8:
+        value = float(str(value))  # np.float32(0.01) means 0.01, not 0.009999999776
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -168,11 +174,27 @@ EULER_STATE_DESCRIPTION = "[x, y, z, phi, theta, psi, u, v, w, p, q, r]"
 POSE_DESCRIPTION = "[x, y, z, phi, theta, psi]"
 
 
+ANGLE_LIMIT = 1e4
+"""|phi|, |theta|, |psi| at most this (rad) in a state given as input: sines and
+cosines of larger angles carry no precision worth the name (1e300 rad is a typo)."""
+
+
+def _check_angles(name: str, arr: np.ndarray) -> np.ndarray:
+    angles = arr[3:6]
+    if np.any(np.abs(angles) > ANGLE_LIMIT):
+        raise InputError(
+            name,
+            f"must have roll, pitch and yaw within +-{ANGLE_LIMIT:g} rad, got {angles.tolist()}",
+        )
+    return arr
+
+
 def check_state(name: str, value: Any) -> np.ndarray:
     """A 12-vector [eta; nu] (m, rad, m/s, rad/s); ``None`` is rest at the origin."""
     if value is None:
         return np.zeros(12)
-    return check_vector(name, value, 12, what=EULER_STATE_DESCRIPTION, unit="m, rad, m/s, rad/s")
+    arr = check_vector(name, value, 12, what=EULER_STATE_DESCRIPTION, unit="m, rad, m/s, rad/s")
+    return _check_angles(name, arr)
 
 
 def check_pose_or_state(name: str, value: Any) -> np.ndarray:
@@ -183,7 +205,56 @@ def check_pose_or_state(name: str, value: Any) -> np.ndarray:
         name, value, (6, 12), what=f"{POSE_DESCRIPTION} or {EULER_STATE_DESCRIPTION}",
         unit="m, rad, m/s, rad/s",
     )  # fmt: skip
+    _check_angles(name, arr)
     return np.concatenate([arr, np.zeros(6)]) if arr.size == 6 else arr
+
+
+def available_memory() -> int | None:
+    """Bytes of memory this machine has available now (``MemAvailable``), or None if unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+MEMORY_SHARE = 0.5
+"""A run may take at most this share of the memory available when it starts."""
+
+
+def check_memory(name: str, nbytes: float, what: str) -> None:
+    """Refuse, before any work, a request whose arrays would not fit in memory.
+
+    Parameters
+    ----------
+    name : str
+        The argument that sets the size (``"t_final"``, ``"intervals"``).
+    nbytes : float
+        The estimated bytes of the request's arrays.
+    what : str
+        The request in words, e.g. ``"2e+11 steps of 13 states"``.
+    """
+    avail = available_memory()
+    if avail is not None and nbytes > MEMORY_SHARE * avail:
+        raise InputError(
+            name,
+            f"asks for {what}, about {_size(nbytes)} of arrays, more than half the "
+            f"{_size(avail)} this machine has available: make it smaller",
+        )
+
+
+def _size(nbytes: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if nbytes < 1024 or unit == "PiB":
+            return f"{nbytes:.3g} {unit}"
+        nbytes /= 1024
+    return f"{nbytes:.3g} PiB"  # pragma: no cover
 
 
 def check_choice(name: str, value: Any, choices: Iterable[str]) -> str:

@@ -225,3 +225,19 @@ def test_vector_refuses_complex_entries() -> None:
             check_vector("thrust", np.array([1 + 2j, 0.0, 0.0, 0.0]), 4)
     assert info.value.argument == "thrust"
     assert caught == []  # a clean refusal, not numpy's ComplexWarning
+
+
+def test_a_float32_number_keeps_its_decimal_value() -> None:
+    assert check_number("dt", np.float32(0.01), positive=True) == 0.01
+    assert check_number("dt", np.float16(0.5)) == 0.5
+
+
+def test_memory_is_checked_against_what_the_machine_has() -> None:
+    from uv_casadi.validation import available_memory, check_memory
+
+    avail = available_memory()
+    assert avail is not None and avail > 0
+    check_memory("t_final", 1e6, "a small run")  # a megabyte fits
+    with pytest.raises(InputError) as info:
+        check_memory("t_final", 10.0 * avail, "a huge run")
+    assert info.value.argument == "t_final" and "a huge run" in info.value.detail

@@ -313,7 +313,14 @@ class VehicleParams:
                 non_negative=True,
             )  # fmt: skip
             object.__setattr__(self, name, value)
-        check_integer("VehicleParams.strip_points", self.strip_points, minimum=1)
+        check_integer("VehicleParams.strip_points", self.strip_points, minimum=1, maximum=64)
+        if not 2 * self.hull_radius < self.length:
+            raise InputError(
+                "VehicleParams.hull_radius",
+                f"must be less than half the length (a slender hull: the added-mass and "
+                f"strip estimates are a prolate spheroid's), got {self.hull_radius:g} m for a "
+                f"length of {self.length:g} m",
+            )
         for name in ("added_mass", "damping_linear"):
             value = getattr(self, name)
             if value is not None:

@@ -189,6 +189,11 @@ def resolve_terms(terms: str | Sequence[str]) -> tuple[str | None, tuple[str, ..
     InputError
         On an unknown preset or term, naming it and listing the known ones.
     """
+    if not isinstance(terms, (str, Sequence)):
+        raise InputError(
+            "terms",
+            f"must be a preset ({', '.join(PRESETS)}) or a sequence of term names, got {terms!r}",
+        )
     if isinstance(terms, str):
         if terms in PRESETS:
             return terms, PRESETS[terms]

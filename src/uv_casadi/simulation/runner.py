@@ -12,7 +12,7 @@ import numpy as np
 from ..errors import EulerSingularityError, InputError, NonFiniteStateError, SimulationError
 from ..model.kinematics import EULER_COS_THETA_MIN
 from ..model.vehicle import VehicleModel
-from ..validation import check_instance, check_number, check_state, check_vector
+from ..validation import check_instance, check_memory, check_number, check_state, check_vector
 from .integrators import ButcherTableau, make_rollout
 from .results import Trajectory, read_trajectory_table
 
@@ -124,6 +124,8 @@ def simulate(
         quaternion model (the default of :func:`build_model`).
     """
     check_instance("model", model, VehicleModel, "from build_model()")
+    if compiled is not None and not isinstance(compiled, bool):
+        raise InputError("compiled", f"must be True, False or None, got {compiled!r}")
     dt = check_number("dt", dt, unit="s", positive=True)
     x0_euler = check_state("x0", x0)
     n_thr = model.n_thrusters
@@ -144,6 +146,7 @@ def simulate(
                 else check_number("t_final", t_final, unit="s", positive=True)
             )
             n = steps_for(t_final, dt)
+            _check_run_memory(model, n, "t_final")
             profile = np.empty((n, n_thr))
             profile[:] = arr
         else:
@@ -157,6 +160,7 @@ def simulate(
                         f"but the thrust profile has {n} rows",
                     )
             profile = arr
+    _check_run_memory(model, n, "t_final" if feedback is not None or arr.ndim == 1 else "thrust")
     euler = model.kinematics == "euler"
     if euler and abs(math.cos(x0_euler[4])) < EULER_COS_THETA_MIN:
         raise EulerSingularityError(
@@ -183,13 +187,14 @@ def simulate(
         outs[0] = model.euler_state(state0)
         n_done = n
         for k in range(n):
-            fk = np.asarray(feedback(k * dt, outs[k].copy()), dtype=float).reshape(-1)
-            if fk.size != n_thr or not np.all(np.isfinite(fk)):
+            fk = np.asarray(feedback(k * dt, outs[k].copy()), dtype=float)
+            if fk.shape not in ((n_thr,), (n_thr, 1), (1, n_thr)) or not np.all(np.isfinite(fk)):
                 raise InputError(
                     "thrust",
                     f"as a function must return {n_thr} finite values, got {fk!r} "
                     f"at t = {k * dt:g} s",
                 )
+            fk = fk.reshape(-1)
             applied[k] = fk
             cur = None if current_rows is None else current_rows[k : k + 1]
             res = rollout.run(states[k], fk[None, :], dt, current=cur)
@@ -252,6 +257,15 @@ def simulate(
         raise failure
     extra = _actual_thrust(model, states, thrust_rows)
     return Trajectory._of_run(t, np.ascontiguousarray(outs), thrust_rows, extra, meta)
+
+
+def _check_run_memory(model: VehicleModel, n: int, argument: str) -> None:
+    """Refuse a run whose arrays (states, Euler states, thrust rows, copies) cannot fit."""
+    check_memory(
+        argument,
+        8.0 * (n + 1) * (2 * model.n_states + 2 * 12 + 3 * model.n_thrusters),
+        f"{n} steps of {model.n_states} states",
+    )
 
 
 def _current_profile(model: VehicleModel, current: Any, n: int) -> np.ndarray | None:
@@ -349,6 +363,9 @@ def read_thrust_file(
             f"= {step:g} s must divide every interval of {path} "
             f"(intervals from {steps.min():g} to {steps.max():g} s)",
         )
+    check_memory(
+        "dt", 8.0 * float(counts.sum()) * (thrust.shape[1] + 30), f"{int(counts.sum())} steps"
+    )
     profile = np.repeat(thrust[:-1], counts.astype(int), axis=0)
     x0 = None
     if table.state is not None:

@@ -108,3 +108,16 @@ def test_dict_round_trip_and_unknown_key(params: VehicleParams) -> None:
     assert VehicleParams.from_dict(custom.to_dict()) == custom
     with pytest.raises(InputError, match="'masss'"):
         VehicleParams.from_dict({"masss": 1.0})
+
+
+def test_a_hull_must_be_slender() -> None:
+    """Issue 13: length 0.2 with the default radius once failed later, in every command,
+    with a 'prolate spheroid' traceback."""
+    with pytest.raises(InputError) as info:
+        VehicleParams(length=0.2)
+    assert (
+        info.value.argument == "VehicleParams.hull_radius"
+        and "half the length" in info.value.detail
+    )
+    with pytest.raises(InputError, match="strip_points"):
+        VehicleParams(strip_points=100_000)

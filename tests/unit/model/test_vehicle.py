@@ -135,3 +135,10 @@ def test_terms_select_by_name() -> None:
         build_model(kinematics="rodrigues")
     with pytest.raises(InputError, match="VehicleParams"):
         build_model(params={"mass": 1.0})  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("terms", [None, 3, {"restoring": 1}.keys()])
+def test_terms_of_the_wrong_type_are_named(terms: object) -> None:
+    with pytest.raises(InputError) as info:
+        build_model(terms=terms)  # type: ignore[arg-type]
+    assert info.value.argument == "terms"

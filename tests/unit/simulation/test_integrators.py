@@ -147,8 +147,8 @@ def test_second_process_pays_no_compilation(
     """The library is cached on disk: a new process loads it with no compiler at all."""
     monkeypatch.setenv("UV_CASADI_CACHE_DIR", str(tmp_path))
     assert Rollout(models[("restoring", "quaternion")], compiled=True).is_compiled
-    libs = sorted(p.name for p in tmp_path.iterdir())
-    assert len(libs) == 1 and libs[0].endswith(".so")
+    libs = sorted(p.name for p in tmp_path.iterdir())  # the library and its digest
+    assert len(libs) == 2 and libs[0].endswith(".so") and libs[1] == libs[0] + ".sha256"
     # the same model, built again in a new process where any compilation would fail
     env = {**os.environ, "UV_CASADI_CACHE_DIR": str(tmp_path), "CC": "/nonexistent/cc"}
     code = (

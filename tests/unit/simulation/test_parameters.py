@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uv_casadi import VehicleModel, VehicleParams, build_model, simulate
+from uv_casadi import InputError, VehicleModel, VehicleParams, build_model, simulate
 from uv_casadi.model import STRUCTURES, parameter_layout
 from uv_casadi.simulation import Rollout, make_step
 
@@ -22,9 +22,10 @@ OTHER = VehicleParams(
     mass=31.0, Ixx=0.16, Iyy=3.6, Izz=3.7, rho=1000.0, buoyancy=300.0, r_b=(0.01, 0.0, -0.02),
     added_mass=(1.5, 25.0, 22.0, 0.01, 1.3, 1.6), cd_axial=0.4, cd_crossflow=1.0, cl_body=1.0,
     damping_linear=(1.0, 2.0, 3.0, 0.2, 0.3, 0.4), x_body_lift=-0.2, current=(0.2, -0.1, 0.05),
-    thrust_min=-30.0, thrust_max=35.0, thrust_gain=(1.0, 1.05, 0.95, 1.0), thrust_offset=0.2,
+    thrust_gain=(1.0, 1.05, 0.95, 1.0), thrust_offset=0.2,
 )  # fmt: skip
-"""A vehicle unlike the paper's in every number, with the paper's structure."""
+"""A vehicle unlike the paper's in every number, with the paper's structure (no thrust
+bound: a finite bound adds the saturation's clip, another structure)."""
 
 
 def random_states(model: VehicleModel, n: int, seed: int) -> np.ndarray:
@@ -75,12 +76,16 @@ def test_structure_is_what_needs_a_new_model() -> None:
         VehicleParams(r_g=(0.0, 0.0, 0.01)),  # a full mass matrix
         VehicleParams(thruster_time_constant=0.1),  # lag states
         VehicleParams(strip_points=4),
+        VehicleParams(thrust_max=30.0),  # the saturation's clip
     ):
         assert build_model(params, terms="full").parametric is not base.parametric
     p = VehicleParams(r_g=(0.0, 0.0, 0.01)).to_vector()
     roll = Rollout(base, compiled=False)
-    with pytest.raises(Exception, match="centre of gravity"):
+    with pytest.raises(InputError, match="centre of gravity"):
         roll.run(base.model_state(np.zeros(12)), np.zeros((2, 4)), 0.01, p=p)
+    with pytest.raises(InputError, match="saturation"):
+        roll.run(base.model_state(np.zeros(12)), np.zeros((2, 4)), 0.01,
+                 p=VehicleParams(thrust_max=30.0).to_vector())  # fmt: skip
     assert len(STRUCTURES) <= STRUCTURES.maxsize
 
 
@@ -209,8 +214,6 @@ def test_drift_in_a_stepped_current() -> None:
 
 def test_current_profiles_are_checked() -> None:
     model = build_model(VehicleParams(), terms="full")
-    from uv_casadi import InputError
-
     with pytest.raises(InputError) as info:
         simulate(model, [0, 0, 0, 0], t_final=1.0, dt=0.1, current=np.zeros((9, 3)))
     assert info.value.argument == "current" and "(10, 3)" in info.value.detail

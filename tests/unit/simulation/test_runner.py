@@ -337,3 +337,46 @@ def test_thrust_file_rows_are_held_to_the_next_time(tmp_path: Path) -> None:
     with pytest.raises(InputError) as info:
         read_thrust_file(path, dt=0.2)  # does not divide 0.5 s
     assert info.value.argument == "dt"
+
+
+class TestBadInputBeforeAnyWork:
+    """Issue 13: what once ended in a traceback, a MemoryError or a silent acceptance."""
+
+    def test_a_run_too_big_for_memory_is_refused_naming_its_size(self) -> None:
+        model = build_model(terms="restoring")
+        with pytest.raises(InputError) as info:
+            simulate(model, [1.0, 1.0, 1.0, 1.0], t_final=1e9, dt=0.01)
+        assert info.value.argument == "t_final"
+        assert "100000000000 steps" in info.value.detail and "available" in info.value.detail
+
+    def test_a_feedback_law_of_the_wrong_shape(self) -> None:
+        model = build_model(terms="restoring")
+        with pytest.raises(InputError) as info:
+            simulate(model, lambda t, x: np.ones((2, 2)), t_final=0.1)
+        assert info.value.argument == "thrust"
+        # a column or a row of four is still four thrusts
+        simulate(model, lambda t, x: np.ones((4, 1)), t_final=0.02)
+
+    @pytest.mark.parametrize("compiled", ["yes", 1, 0.0])
+    def test_compiled_is_a_bool_or_none(self, compiled: object) -> None:
+        with pytest.raises(InputError) as info:
+            simulate(build_model(), [1, 1, 1, 1], t_final=0.1, compiled=compiled)  # type: ignore[arg-type]
+        assert info.value.argument == "compiled"
+
+    def test_a_float32_step_means_its_decimal_value(self) -> None:
+        traj = simulate(build_model(), [1, 1, 1, 1], t_final=1, dt=np.float32(0.01))  # type: ignore[arg-type]
+        assert len(traj) == 101 and traj.dt == pytest.approx(0.01, rel=1e-12, abs=0)
+
+    def test_an_absurd_angle_is_refused(self) -> None:
+        x0 = np.zeros(12)
+        x0[3] = 1e300
+        with pytest.raises(InputError) as info:
+            simulate(build_model(), [1, 1, 1, 1], t_final=0.1, x0=x0)
+        assert info.value.argument == "x0" and "roll, pitch and yaw" in info.value.detail
+
+    def test_a_thrust_file_too_fine_for_memory(self, tmp_path: Path) -> None:
+        path = tmp_path / "long.csv"
+        path.write_text("t,f1,f2,f3,f4\n0,1,1,1,1\n10000,1,1,1,1\n")
+        with pytest.raises(InputError) as info:
+            read_thrust_file(path, dt=1e-9)
+        assert info.value.argument == "dt" and "available" in info.value.detail
