@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import json
 import os
+import signal
+import stat
 import tempfile
+import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -19,26 +22,98 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["atomic_path", "read_csv_table", "write_json_atomic", "write_sidecar"]
+__all__ = [
+    "atomic_path",
+    "check_output_path",
+    "read_csv_table",
+    "write_json_atomic",
+    "write_sidecar",
+]
+
+
+PSEUDO_FILESYSTEMS = ("/proc", "/sys", "/dev")
+"""Folders whose files are not data: nothing is written under them."""
+
+
+def check_output_path(path: str | os.PathLike[str], argument: str = "path") -> Path:
+    """The file a write will replace, checked before any work: its resolved target.
+
+    A symbolic link is followed (the write goes to its target and the link
+    stays).  Refused, naming ``argument``: a folder that does not exist or is
+    not writable, a path that is a folder, a device, a FIFO or a socket, and
+    anything under ``/proc``, ``/sys`` or ``/dev``.
+
+    Returns
+    -------
+    pathlib.Path
+        The real path the write will replace.
+    """
+    given = Path(path)
+    if str(given) in ("", "."):
+        raise InputError(argument, f"must name a file, got {str(path)!r}")
+    dest = Path(os.path.realpath(given))
+    for root in PSEUDO_FILESYSTEMS:
+        if dest == Path(root) or Path(root) in dest.parents:
+            raise InputError(argument, f"{given}: is under {root}, not a place for files")
+    if dest.exists() or dest.is_symlink():
+        mode = dest.stat().st_mode if dest.exists() else 0
+        if stat.S_ISDIR(mode):
+            raise InputError(argument, f"{given}: is a folder, expected a file name")
+        if dest.exists() and not stat.S_ISREG(mode):
+            kind = (
+                "a FIFO" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode)
+                else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "not a file"
+            )  # fmt: skip
+            raise InputError(argument, f"{given}: is {kind}, not a regular file; nothing written")
+    folder = dest.parent
+    if not folder.is_dir():
+        raise InputError(argument, f"{given}: cannot be written, folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(argument, f"{given}: cannot be written, folder {folder} is not writable")
+    return dest
+
+
+@contextmanager
+def _removed_on_sigterm(path: Path) -> Iterator[None]:
+    """While writing ``path``, SIGTERM unwinds like Ctrl-C (so the temporary file goes)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGTERM)
+    if previous not in (signal.SIG_DFL, None):
+        yield  # someone else handles SIGTERM: leave it to them
+        return
+
+    def terminate(signum: int, frame: Any) -> None:
+        raise SystemExit(128 + signum)
+
+    signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 @contextmanager
 def atomic_path(path: str | os.PathLike[str], suffix: str = "") -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it over ``path`` on success.
 
-    On an exception the temporary file is removed and ``path`` is untouched.
+    On an exception, Ctrl-C or SIGTERM the temporary file is removed and
+    ``path`` is untouched.  ``path`` is checked first
+    (:func:`check_output_path`); a symbolic link is written through to its
+    target.
     """
-    dest = Path(path)
-    folder = dest.parent if str(dest.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError("path", f"{dest}: cannot be written, folder {folder} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=suffix or dest.suffix, dir=folder)
+    dest = check_output_path(path)
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{dest.name}.", suffix=suffix or dest.suffix, dir=dest.parent
+    )
     os.close(fd)
     tmp_path = Path(tmp)
     try:
-        yield tmp_path
-        os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
-        os.replace(tmp_path, dest)
+        with _removed_on_sigterm(tmp_path):
+            yield tmp_path
+            os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
+            os.replace(tmp_path, dest)
     except BaseException:
         tmp_path.unlink(missing_ok=True)
         raise
@@ -50,7 +125,7 @@ def _umask() -> int:
     return mask
 
 
-def write_text_atomic(path: str | os.PathLike[str], writer: Callable[[IO[str]], None]) -> None:
+def write_text_atomic(path: str | os.PathLike[str], writer: Callable[[IO[str]], object]) -> None:
     """Write a text file atomically through ``writer(file)``."""
     with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8", newline="") as fh:
         writer(fh)
@@ -114,6 +189,10 @@ def read_csv_table(
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise InputError(argument, f"{p}: cannot read it ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(
+            argument, f"{p}: is not a text file (byte {exc.start} is not UTF-8)"
+        ) from None
     # keep each line's number in the file for messages (comments and blanks are skipped)
     lines = [
         (i, ln)

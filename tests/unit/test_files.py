@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import stat
+import subprocess
+import sys
 from pathlib import Path
 from typing import IO
 
@@ -14,6 +18,7 @@ import uv_casadi
 from uv_casadi import InputError
 from uv_casadi.files import (
     atomic_path,
+    check_output_path,
     read_csv_table,
     sidecar_path,
     write_json_atomic,
@@ -204,3 +209,63 @@ def test_errors_give_the_line_number_in_the_file(tmp_path: Path, text: str, line
     path.write_text(text)
     with pytest.raises(InputError, match=rf"\bline {line}\b"):
         read_csv_table(path)
+
+
+class TestOutputPaths:
+    """Issue 13: a write never replaces a device, a link or a folder, and leaves no temporary."""
+
+    def test_a_symbolic_link_is_written_through(self, tmp_path: Path) -> None:
+        target = tmp_path / "target.csv"
+        target.write_text("old\n")
+        link = tmp_path / "link.csv"
+        link.symlink_to(target)
+        write_text_atomic(link, lambda fh: fh.write("new\n"))
+        assert link.is_symlink() and target.read_text() == "new\n"
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["link.csv", "target.csv"]
+
+    def test_a_fifo_is_refused_in_words(self, tmp_path: Path) -> None:
+        fifo = tmp_path / "pipe.csv"
+        os.mkfifo(fifo)
+        with pytest.raises(InputError) as info:
+            write_text_atomic(fifo, lambda fh: fh.write("x\n"))
+        assert info.value.argument == "path" and "FIFO" in info.value.detail
+        assert stat.S_ISFIFO(fifo.stat().st_mode)  # still a FIFO, nothing written beside it
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe.csv"]
+
+    @pytest.mark.parametrize("path", ["/proc/x.csv", "/sys/x.png", "/dev/null", "/dev/shm/x.csv"])
+    def test_pseudo_filesystems_are_refused(self, path: str) -> None:
+        with pytest.raises(InputError, match="not a place for files"):
+            check_output_path(path, argument="--out")
+
+    def test_a_folder_or_a_missing_folder_is_refused(self, tmp_path: Path) -> None:
+        (tmp_path / "k.csv.json").mkdir()
+        with pytest.raises(InputError, match="is a folder"):
+            check_output_path(tmp_path / "k.csv.json")
+        with pytest.raises(InputError, match="does not exist"):
+            check_output_path(tmp_path / "absent" / "x.csv")
+        assert check_output_path(tmp_path / "new.csv") == (tmp_path / "new.csv").resolve()
+
+    def test_sigterm_during_a_write_leaves_no_temporary_file(self, tmp_path: Path) -> None:
+        """A long write killed by SIGTERM unwinds as Ctrl-C does: the target is untouched
+        and no hidden temporary is left."""
+        target = tmp_path / "big.csv"
+        target.write_text("kept\n")
+        code = (
+            "import sys, time\nfrom uv_casadi.files import write_text_atomic\n"
+            "def slow(fh):\n"
+            "    fh.write('x' * 1000)\n    fh.flush()\n    print('writing', flush=True)\n"
+            "    time.sleep(30)\n"
+            f"write_text_atomic({str(target)!r}, slow)\n"
+        )
+        proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+        assert proc.stdout is not None and proc.stdout.readline().strip() == "writing"
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=30) == 128 + signal.SIGTERM
+        assert target.read_text() == "kept\n"
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["big.csv"]
+
+    def test_binary_junk_is_not_a_table(self, tmp_path: Path) -> None:
+        junk = tmp_path / "junk.csv"
+        junk.write_bytes(b"\xff\xfe\x00\x81binary")
+        with pytest.raises(InputError, match="not a text file"):
+            read_csv_table(junk)

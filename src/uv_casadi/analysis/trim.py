@@ -26,11 +26,15 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from ..errors import InputError
 from ..model.kinematics import TRIM_PITCH_LIMIT, rotation_matrices
 from ..model.vehicle import VehicleModel
 from ..validation import check_instance, check_number
 
 __all__ = ["TrimResult", "trim_cruise"]
+
+MAX_SPEED = 100.0
+"""The fastest cruise :func:`trim_cruise` looks for (m/s)."""
 
 RESIDUAL_TOL = 1e-8  # max |nu_dot| accepted as steady (m/s^2, rad/s^2)
 
@@ -96,6 +100,12 @@ def trim_cruise(model: VehicleModel, speed: float, *, heading: float = 0.0) -> T
     """
     check_instance("model", model, VehicleModel, "from build_model()")
     speed = check_number("speed", speed, unit="m/s", non_negative=True)
+    if speed > MAX_SPEED:
+        raise InputError(
+            "speed",
+            f"must be at most {MAX_SPEED:g} m/s (no underwater vehicle cruises faster, and the "
+            f"quadratic drag of {speed:g} m/s overflows), got {speed:g}",
+        )
     heading = check_number("heading", heading, unit="rad")
     params = model.params
     mass = model.mass_matrix

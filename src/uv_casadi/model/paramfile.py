@@ -283,4 +283,8 @@ def load_params(path: str | os.PathLike[str]) -> VehicleParams:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise InputError("path", f"{p}: cannot read it ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(
+            "path", f"{p}: is not a text file (byte {exc.start} is not UTF-8)"
+        ) from None
     return params_from_toml(text, str(p))

@@ -70,3 +70,10 @@ def test_trim_respects_thruster_limits() -> None:
 def test_bad_speed() -> None:
     with pytest.raises(InputError, match="speed"):
         trim_cruise(build_model(), -1.0)
+
+
+def test_an_absurd_speed_is_refused_before_it_overflows() -> None:
+    """Issue 13: linearize --speed 1e160 ended in an OverflowError traceback."""
+    with pytest.raises(InputError) as info:
+        trim_cruise(build_model(terms="ideal"), 1e160)
+    assert info.value.argument == "speed" and "at most 100 m/s" in info.value.detail

@@ -78,3 +78,11 @@ def test_infinite_bounds_mean_none() -> None:
     p = params_from_toml("[thrusters]\nthrust_min = -inf\nthrust_max = [inf, inf, inf, inf]\n")
     assert p.thrust_min is None and p.thrust_max is None
     assert math.isinf(p.thrust_bounds[1][0])
+
+
+def test_binary_junk_is_named(tmp_path: Path) -> None:
+    junk = tmp_path / "junk.toml"
+    junk.write_bytes(b"\xff\xfe\x00\x81binary")
+    with pytest.raises(InputError) as info:
+        load_params(junk)
+    assert info.value.argument == "path" and "not a text file" in info.value.detail
