@@ -15,7 +15,7 @@ from .integrators import (
     make_step,
 )
 from .results import STATE_NAMES, Trajectory, wrap_angle
-from .runner import PAPER_CASES, read_thrust_file, simulate, steps_for
+from .runner import PAPER_CASES, read_thrust_file, simulate, simulate_chunks, steps_for
 
 __all__ = [
     "EULER",
@@ -33,6 +33,7 @@ __all__ = [
     "make_step",
     "read_thrust_file",
     "simulate",
+    "simulate_chunks",
     "steps_for",
     "wrap_angle",
 ]

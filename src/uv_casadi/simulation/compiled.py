@@ -392,7 +392,7 @@ def _damage(library: Path, digest: Path) -> str | None:
     try:
         expected = digest.read_text().strip()
     except OSError:
-        return "no digest beside it"
+        return "no digest beside it: made by an older version, or cut short"
     try:
         actual = _sha256(library)
     except OSError as exc:

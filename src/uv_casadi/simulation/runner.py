@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -12,11 +12,25 @@ import numpy as np
 from ..errors import EulerSingularityError, InputError, NonFiniteStateError, SimulationError
 from ..model.kinematics import EULER_COS_THETA_MIN
 from ..model.vehicle import VehicleModel
-from ..validation import check_instance, check_memory, check_number, check_state, check_vector
+from ..validation import (
+    check_instance,
+    check_integer,
+    check_memory,
+    check_number,
+    check_state,
+    check_vector,
+)
 from .integrators import ButcherTableau, make_rollout
 from .results import Trajectory, read_trajectory_table
 
-__all__ = ["EULER_COS_THETA_MIN", "PAPER_CASES", "read_thrust_file", "simulate", "steps_for"]
+__all__ = [
+    "EULER_COS_THETA_MIN",
+    "PAPER_CASES",
+    "read_thrust_file",
+    "simulate",
+    "simulate_chunks",
+    "steps_for",
+]
 
 
 PAPER_CASES: dict[str, tuple[float, float, float, float]] = {
@@ -257,6 +271,152 @@ def simulate(
         raise failure
     extra = _actual_thrust(model, states, thrust_rows)
     return Trajectory._of_run(t, np.ascontiguousarray(outs), thrust_rows, extra, meta)
+
+
+def simulate_chunks(
+    model: VehicleModel,
+    thrust: Any,
+    t_final: float | None = None,
+    dt: float = 0.01,
+    x0: Any = None,
+    *,
+    chunk_steps: int = 100_000,
+    method: str | ButcherTableau = "rk4",
+    compiled: bool | None = None,
+    current: Any = None,
+) -> Iterator[Trajectory]:
+    """:func:`simulate` in pieces, for runs too long to hold in memory.
+
+    Yields Trajectories of at most ``chunk_steps`` steps each: the first
+    holds rows 0..k1, each next one the rows after the previous one's last
+    (no row twice), and the model state carries over exactly, so the pieces
+    put end to end are :func:`simulate`'s Trajectory, to the bit.  Memory
+    stays that of one piece whatever the run's length (a thrust or current
+    profile given as an array is the caller's).
+
+    Parameters
+    ----------
+    model, thrust, t_final, dt, x0, method, compiled, current
+        As :func:`simulate`; ``thrust`` is a constant or a profile (a
+        feedback law runs step by step in :func:`simulate` anyway).
+    chunk_steps : int, optional
+        Steps per piece (default 100 000, about 30 MB of arrays).
+
+    Raises
+    ------
+    InputError, NonFiniteStateError, EulerSingularityError
+        As :func:`simulate`; a failure's ``trajectory`` is the failing
+        piece's part before it, and its ``time`` the run's.
+    """
+    check_instance("model", model, VehicleModel, "from build_model()")
+    if callable(thrust):
+        raise InputError(
+            "thrust", "must be a constant or a profile to run in chunks; use simulate() for a law"
+        )
+    if compiled is not None and not isinstance(compiled, bool):
+        raise InputError("compiled", f"must be True, False or None, got {compiled!r}")
+    chunk_steps = check_integer("chunk_steps", chunk_steps, minimum=1)
+    dt = check_number("dt", dt, unit="s", positive=True)
+    x0_euler = check_state("x0", x0)
+    n_thr = model.n_thrusters
+    arr = _thrust_array(thrust, n_thr)
+    if arr.ndim == 1:
+        t_final = (
+            20.0 if t_final is None else check_number("t_final", t_final, unit="s", positive=True)
+        )
+        n = steps_for(t_final, dt)
+    else:
+        n = arr.shape[0]
+        if (
+            t_final is not None
+            and steps_for(check_number("t_final", t_final, unit="s", positive=True), dt) != n
+        ):
+            raise InputError("t_final", f"= {t_final:g} s does not match the profile's {n} rows")
+    _check_run_memory(model, min(n, chunk_steps), "chunk_steps")
+    current_rows = (
+        _current_profile(model, current, n) if current is None or np.ndim(current) == 2 else None
+    )
+    constant_current = None if current is None or np.ndim(current) == 2 else current
+    euler = model.kinematics == "euler"
+    if euler and abs(math.cos(x0_euler[4])) < EULER_COS_THETA_MIN:
+        raise EulerSingularityError(
+            "x0: theta is at the Euler-angle singularity (+-90 deg); use kinematics='quaternion'",
+            time=0.0,
+            step=0,
+        )
+    rollout = make_rollout(model, method, compiled)
+    state = model.model_state(x0_euler)
+    meta: dict[str, Any] = {
+        "model": model.describe(),
+        "integrator": {"method": rollout.tableau.name, "dt": dt, "steps": n,
+                       "compiled": rollout.is_compiled, "chunk_steps": chunk_steps},
+        "params": model.params_dict(),
+    }  # fmt: skip
+    k0 = 0
+    while k0 < n:
+        k1 = min(n, k0 + chunk_steps)
+        if arr.ndim == 1:
+            prof = np.empty((k1 - k0, n_thr))
+            prof[:] = arr
+        else:
+            prof = np.ascontiguousarray(arr[k0:k1])
+        cur: np.ndarray | None
+        if current_rows is not None:
+            cur = current_rows[k0:k1]
+        elif constant_current is not None:
+            cur = _current_profile(model, constant_current, k1 - k0)
+        else:
+            cur = None
+        res = rollout.run(state, prof, dt, current=cur)
+        states, outs, n_done = res.states, res.euler_states, res.n_done
+        first = 0 if k0 == 0 else 1  # a later piece starts after the previous one's last row
+        failure: SimulationError | None = None
+        if euler:
+            cos_theta = np.cos(states[:, 4])
+            near = np.abs(cos_theta) < EULER_COS_THETA_MIN
+            near[1:] |= np.sign(cos_theta[1:]) != np.sign(cos_theta[:-1])
+            bad = np.nonzero(near)[0]
+            if bad.size:
+                k = int(bad[0])
+                failure = EulerSingularityError(
+                    "Euler-angle kinematics (eq. 6) are singular at theta = +-90 deg: "
+                    f"|theta| reached {math.degrees(abs(states[k, 4])):.2f} deg at "
+                    f"t = {(k0 + k) * dt:.4g} s; use kinematics='quaternion'",
+                    time=(k0 + k) * dt,
+                    step=k0 + k,
+                )
+                n_done = k - 1
+        if failure is None and n_done < k1 - k0:
+            failure = NonFiniteStateError(
+                f"the state became non-finite at t = {(k0 + n_done + 1) * dt:.4g} s "
+                f"(step {k0 + n_done + 1} of {n})",
+                time=(k0 + n_done + 1) * dt,
+                step=k0 + n_done + 1,
+            )
+        last = k1 - k0 if failure is None else max(n_done, 0)
+        rows = slice(first, last + 1)
+        thrust_rows = np.empty((last + 1, n_thr))
+        thrust_rows[:last] = prof[:last]
+        following = arr if arr.ndim == 1 else (arr[k1] if k1 < n else prof[-1])
+        thrust_rows[last] = following if failure is None else prof[max(last - 1, 0)]
+        t = (k0 + np.arange(last + 1)) * dt
+        piece_states = states[: last + 1]
+        extra = {
+            k: v[rows].copy() for k, v in _actual_thrust(model, piece_states, thrust_rows).items()
+        }
+        piece = Trajectory._of_run(
+            t[rows].copy(),
+            np.ascontiguousarray(outs[rows]),
+            thrust_rows[rows].copy(),
+            extra,
+            dict(meta),
+        )
+        if failure is not None:
+            failure.trajectory = piece
+            raise failure
+        yield piece
+        state = states[-1]
+        k0 = k1
 
 
 def _check_run_memory(model: VehicleModel, n: int, argument: str) -> None:

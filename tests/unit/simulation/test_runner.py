@@ -21,7 +21,7 @@ from uv_casadi import (
     simulate,
 )
 from uv_casadi.model.kinematics import rotation_matrices
-from uv_casadi.simulation import PAPER_CASES, Rollout, read_thrust_file
+from uv_casadi.simulation import PAPER_CASES, Rollout, read_thrust_file, simulate_chunks
 
 ENERGY_DRIFT = 1e-6  # relative, RK4 dt = 0.01 over 10 s
 CLOSED_FORM = 1e-8  # quaternion RK4 against the closed-form loop, dt = 0.01, 6 s
@@ -380,3 +380,50 @@ class TestBadInputBeforeAnyWork:
         with pytest.raises(InputError) as info:
             read_thrust_file(path, dt=1e-9)
         assert info.value.argument == "dt" and "available" in info.value.detail
+
+
+class TestChunks:
+    """simulate_chunks: a long run in pieces of constant memory, the same run to the bit."""
+
+    @pytest.mark.parametrize("kinematics", ["euler", "quaternion"])
+    def test_the_pieces_end_to_end_are_the_run(self, kinematics: str) -> None:
+        model = build_model(VehicleParams(thrust_max=30.0), terms="full", kinematics=kinematics)
+        rng = np.random.default_rng(4)
+        profile = rng.uniform(5, 25, size=(1000, 4))
+        current = np.zeros((1000, 3))
+        current[400:] = [0.2, -0.1, 0.0]
+        whole = simulate(model, profile, dt=0.01, current=current)
+        pieces = list(simulate_chunks(model, profile, dt=0.01, current=current, chunk_steps=300))
+        assert [len(p) for p in pieces] == [301, 300, 300, 100]
+        for name in ("t", "state", "thrust"):
+            joined = np.concatenate([getattr(p, name) for p in pieces])
+            np.testing.assert_array_equal(joined, getattr(whole, name))
+        np.testing.assert_array_equal(
+            np.concatenate([p["f1_actual"] for p in pieces]), whole["f1_actual"]
+        )
+
+    def test_a_constant_thrust_and_current(self) -> None:
+        model = build_model(terms="full")
+        whole = simulate(model, [14, 21, 33, 22], t_final=5.0, current=[0.1, 0.2, 0.0])
+        pieces = simulate_chunks(model, [14, 21, 33, 22], t_final=5.0, current=[0.1, 0.2, 0.0],
+                                 chunk_steps=128)  # fmt: skip
+        np.testing.assert_array_equal(np.concatenate([p.state for p in pieces]), whole.state)
+
+    def test_a_failure_is_at_the_runs_time(self) -> None:
+        model = build_model(terms="ideal", kinematics="euler")
+        with pytest.raises(EulerSingularityError) as info:  # case 1 loops through 90 deg
+            for _ in simulate_chunks(model, PAPER_CASES["case1"], t_final=10.0, chunk_steps=50):
+                pass
+        whole_error = None
+        try:
+            simulate(model, PAPER_CASES["case1"], t_final=10.0)
+        except EulerSingularityError as exc:
+            whole_error = exc
+        assert whole_error is not None and info.value.time == whole_error.time
+
+    def test_bad_chunks_are_named(self) -> None:
+        with pytest.raises(InputError) as info:
+            next(simulate_chunks(build_model(), [1, 1, 1, 1], t_final=1.0, chunk_steps=0))
+        assert info.value.argument == "chunk_steps"
+        with pytest.raises(InputError, match="use simulate"):
+            next(simulate_chunks(build_model(), lambda t, x: np.zeros(4), t_final=1.0))
