@@ -22,6 +22,7 @@ law) -> :mod:`~uv_casadi.closedloop.result`.  Start with::
 from __future__ import annotations
 
 from .current import OceanCurrent
+from .plant import DEFAULT_DISTURBANCE, Plant, PlantSegment
 from .sensorfile import (
     load_sensors,
     resolve_sensors,
@@ -41,11 +42,14 @@ from .sensors import (
 )
 
 __all__ = [
+    "DEFAULT_DISTURBANCE",
     "DEFAULT_SENSORS",
     "SENSOR_KINDS",
     "Measurement",
     "MeasurementModel",
     "OceanCurrent",
+    "Plant",
+    "PlantSegment",
     "Sensor",
     "SensorSchedule",
     "SensorSuite",
