@@ -22,6 +22,14 @@ law) -> :mod:`~uv_casadi.closedloop.result`.  Start with::
 from __future__ import annotations
 
 from .current import OceanCurrent
+from .estimator import (
+    DEFAULT_CURRENT_NOISE,
+    DEFAULT_INITIAL_STD,
+    DEFAULT_PROCESS_NOISE,
+    NOISE_FLOOR,
+    ExtendedKalmanFilter,
+    make_prediction,
+)
 from .plant import DEFAULT_DISTURBANCE, Plant, PlantSegment
 from .sensorfile import (
     load_sensors,
@@ -42,9 +50,14 @@ from .sensors import (
 )
 
 __all__ = [
+    "DEFAULT_CURRENT_NOISE",
     "DEFAULT_DISTURBANCE",
+    "DEFAULT_INITIAL_STD",
+    "DEFAULT_PROCESS_NOISE",
     "DEFAULT_SENSORS",
+    "NOISE_FLOOR",
     "SENSOR_KINDS",
+    "ExtendedKalmanFilter",
     "Measurement",
     "MeasurementModel",
     "OceanCurrent",
@@ -54,6 +67,7 @@ __all__ = [
     "SensorSchedule",
     "SensorSuite",
     "load_sensors",
+    "make_prediction",
     "measurement_model",
     "resolve_sensors",
     "sensors_from_dict",

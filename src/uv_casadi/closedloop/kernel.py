@@ -27,7 +27,9 @@ from ..errors import CompilationError, CompilerWarning
 
 __all__ = ["FunctionKernel", "compile_disabled"]
 
-_CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-fast-math", "-ffp-contract=off")
+_CFLAGS = ("-O1", "-fPIC", "-shared", "-fno-fast-math", "-ffp-contract=off")
+"""-O1: an RK4 step and its Jacobian make half a megabyte of C; -O1 compiles it in a
+third of the time of -O2, and runs as fast."""
 _LIBRARIES: BoundedCache[Any] = BoundedCache(32)
 
 

@@ -1,0 +1,504 @@
+"""An extended Kalman filter of the 12 states and the current, on the symbolic model.
+
+State
+    ``s = [x, y, z, phi, theta, psi, u, v, w, p, q, r, c_N, c_E]`` (and
+    ``c_D`` with ``vertical_current=True``): the 12-vector of the
+    controller's model in Euler angles (its Euler twin, 12 states: the
+    filter stays far from the pitch singularity at +-90 deg, where eq. 6
+    breaks down; a vehicle that loops must use another attitude error
+    state), and the current in NED (m/s), a random walk.  The current enters
+    the model through ``nu_r = nu - [R^T v_c; 0]``: it is read from the
+    filter's state, never from the plant.
+
+Prediction
+    An RK4 step of the model's right-hand side ``dynamics(state, thrust, p)``
+    with the current slots of ``p`` replaced by the state's current (held over
+    the step), and its exact Jacobian ``F = d s_next / d s`` by
+    :func:`casadi.jacobian` of the step: one named CasADi Function
+    ``ekf_predict(state, thrust, dt, numbers) -> (next_state, F)``, compiled
+    to C where a compiler works.  The covariance follows
+    ``P <- F P F^T + Q_d`` with the trapezoidal ``Q_d = (F Q_c F^T + Q_c)
+    dt / 2`` of the continuous white noise ``Q_c = diag(0 (pose), a^2
+    (nu, the process noise), q_c^2 (current))``.  Intervals longer than
+    ``max_step`` are cut into equal steps.
+
+Update
+    Each sensor at its own rate: the samples taken at one time are stacked
+    and processed together; a sensor without a sample is simply not there.
+    ``y - h(x)`` with angle residuals wrapped to (-pi, pi], ``H`` the exact
+    Jacobian of ``h`` (:class:`~uv_casadi.closedloop.sensors.MeasurementModel`),
+    ``R`` the sensor's declared variances (a perfect sensor is trusted to
+    :data:`NOISE_FLOOR`).  A sample whose normalised innovation squared
+    exceeds the ``gate`` quantile of the chi-square law is rejected (an
+    outlier), and counted.  The covariance update is Joseph's form
+    ``(I - K H) P (I - K H)^T + K R K^T``, symmetrised, so it stays
+    symmetric positive definite.
+
+Start
+    From a prior (``estimate0``, ``current0``, ``initial_std``; broad by
+    default) updated by the first samples (an iterated update, since lever
+    arms make ``h`` nonlinear in the attitude).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from scipy.special import chdtri
+
+from ..caching import BoundedCache
+from ..errors import InputError
+from ..model.vehicle import EULER_STATE_NAMES, VehicleModel
+from ..simulation.integrators import RK4, ButcherTableau
+from ..validation import check_instance, check_integer, check_number, check_state, check_vector
+from .kernel import FunctionKernel
+from .plant import DEFAULT_DISTURBANCE
+from .sensors import Measurement, SensorSuite
+
+__all__ = [
+    "CURRENT_STATE_NAMES",
+    "DEFAULT_CURRENT_NOISE",
+    "DEFAULT_INITIAL_STD",
+    "DEFAULT_PROCESS_NOISE",
+    "NOISE_FLOOR",
+    "ExtendedKalmanFilter",
+    "make_prediction",
+]
+
+DEFAULT_PROCESS_NOISE: tuple[float, ...] = DEFAULT_DISTURBANCE
+"""White accelerations the filter allows for, [surge, sway, heave] (m/s/sqrt(s)) and
+[roll, pitch, yaw] (rad/s/sqrt(s)): the plant's default disturbance."""
+
+DEFAULT_CURRENT_NOISE = 0.002
+"""Random-walk intensity of each estimated current component (m/s/sqrt(s)): 0.04 m/s
+in 400 s.  0 would freeze the estimate once converged."""
+
+DEFAULT_INITIAL_STD: tuple[float, ...] = (
+    100.0, 100.0, 100.0, 1.0, 1.0, math.pi, 2.0, 2.0, 2.0, 1.0, 1.0, 1.0, 0.5,
+)  # fmt: skip
+"""Prior standard deviations of [x, y, z, phi, theta, psi, u, v, w, p, q, r] and of each
+current component (m, rad, m/s, rad/s, m/s): broad, so the first samples decide."""
+
+NOISE_FLOOR = 1e-6
+"""The smallest standard deviation the filter assigns to an output (SI units): a
+perfect sensor is trusted to this, so the update stays well defined."""
+
+CURRENT_STATE_NAMES: tuple[str, ...] = ("current_north", "current_east", "current_down")
+
+_PREDICTIONS: BoundedCache[ca.Function] = BoundedCache(8)
+
+
+def make_prediction(
+    model: VehicleModel, n_current: int = 2, tableau: ButcherTableau = RK4
+) -> ca.Function:
+    """The filter's prediction Function of a model (its Euler twin) with the current as states.
+
+    ``ekf_predict(state, thrust, dt, numbers) -> (next_state, F)``: ``state``
+    is ``[12-vector; current (n_current)]``, ``numbers`` the model's derived
+    numbers (``parametric.derive_numbers(p)``), whose current slots are
+    replaced by the state's current (the first ``n_current`` of north, east,
+    down; the others stay the numbers'); ``F`` is the exact Jacobian of the
+    step, dense (n, n).
+    """
+    euler = model.with_kinematics("euler")
+    par = euler.parametric
+    n = 12 + n_current
+    s = ca.SX.sym("state", n)
+    f = ca.SX.sym("thrust", euler.n_thrusters)
+    dt = ca.SX.sym("dt")
+    numbers = par.derived.symbol
+    at = par.derived.slice_of("current").start
+    parts = [numbers[:at], s[12:n]]
+    if n_current < 3:
+        parts.append(numbers[at + n_current : at + 3])
+    parts.append(numbers[at + 3 :])
+    with_current = ca.vertcat(*parts)
+
+    def rhs(state: Any) -> Any:
+        return ca.vertcat(par.dynamics_numbers(state[:12], f, with_current), ca.SX.zeros(n_current))
+
+    # the current is held over the step (its rows of the stages are zero), so
+    # substituting s[12:] in the numbers for each stage is exact
+    stages: list[Any] = []
+    for row in tableau.a:
+        xi = s
+        for aij, kj in zip(row, stages, strict=True):
+            if aij != 0.0:
+                xi = xi + dt * aij * kj
+        stages.append(rhs(xi))
+    incr = ca.SX.zeros(n)
+    for bi, ki in zip(tableau.b, stages, strict=True):
+        if bi != 0.0:
+            incr = incr + bi * ki
+    s_next = s + dt * incr
+    jac = ca.densify(ca.jacobian(s_next, s))
+    s_next, jac = ca.cse([s_next, jac])
+    fn = ca.Function(
+        "ekf_predict", [s, f, dt, numbers], [s_next, jac],
+        ["state", "thrust", "dt", "numbers"], ["next_state", "F"],
+    )  # fmt: skip
+    if fn.has_free():
+        raise RuntimeError("internal error: ekf_predict has free symbols")
+    return fn
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    return angle - 2 * np.pi * np.ceil((angle - np.pi) / (2 * np.pi))
+
+
+class ExtendedKalmanFilter:
+    """EKF of the 12 states and the current (see the module docstring).
+
+    Parameters
+    ----------
+    model : VehicleModel
+        The controller's model: its terms must include ``current``; no
+        thruster lag.  The filter runs on its Euler twin with its numbers
+        (``model.p``), never the plant's.
+    sensors : SensorSuite or None, optional
+        The sensors the filter believes it has (rates do not matter, noises
+        and lever arms do); default the suite the samples come from (given
+        to :meth:`start`).
+    process_noise : 6 floats, optional
+        White accelerations allowed for (m/s/sqrt(s), rad/s/sqrt(s)); default
+        :data:`DEFAULT_PROCESS_NOISE`.
+    current_noise : float, optional
+        Random walk of each current component (m/s/sqrt(s)); default
+        :data:`DEFAULT_CURRENT_NOISE`.
+    vertical_current : bool, optional
+        Estimate the down component too (default ``False``: it stays at
+        ``current0[2]``; a horizontal current is what a vehicle meets).
+    estimate0 : array (12,), optional
+        Prior mean of the 12-vector; default zeros.
+    current0 : 3 floats, optional
+        Prior mean of the current (NED, m/s); default the model's own
+        ``params.current``.
+    initial_std : array (12 + n_current,), optional
+        Prior standard deviations; default :data:`DEFAULT_INITIAL_STD`.
+    gate : float or None, optional
+        Probability of the chi-square gate on each sample's normalised
+        innovation (default 0.999); ``None``: accept every sample.  A
+        sensor with a zero noise (perfect) is never gated.
+    max_rejections : int, optional
+        After this many samples of one sensor rejected in a row, the next is
+        used anyway (counted as ``forced``): then the filter, not the sensor,
+        is likely wrong, and a gate must not lock it out.  Default 10.
+    max_step : float, optional
+        Longest prediction step (s); default 0.1.
+    compiled : bool or None, optional
+        Compile the prediction to C (``None``: unless ``UV_CASADI_NO_COMPILE``
+        is set).
+
+    Attributes (after :meth:`start`)
+    --------------------------------
+    state_ : numpy.ndarray, shape (n,)
+        The estimate [12-vector; current].
+    covariance_ : numpy.ndarray, shape (n, n)
+    time_ : float
+        Time of the estimate (s).
+    counts_ : dict
+        Per sensor: samples ``used``, ``rejected`` by the gate, and
+        ``forced`` through it after ``max_rejections``.
+    """
+
+    def __init__(
+        self,
+        model: VehicleModel,
+        sensors: SensorSuite | None = None,
+        *,
+        process_noise: Any = DEFAULT_PROCESS_NOISE,
+        current_noise: float = DEFAULT_CURRENT_NOISE,
+        vertical_current: bool = False,
+        estimate0: Any = None,
+        current0: Any = None,
+        initial_std: Any = None,
+        gate: float | None = 0.999,
+        max_rejections: int = 10,
+        max_step: float = 0.1,
+        compiled: bool | None = None,
+    ) -> None:
+        self.model = model
+        self.sensors = sensors
+        self.process_noise = process_noise
+        self.current_noise = current_noise
+        self.vertical_current = vertical_current
+        self.estimate0 = estimate0
+        self.current0 = current0
+        self.initial_std = initial_std
+        self.gate = gate
+        self.max_rejections = max_rejections
+        self.max_step = max_step
+        self.compiled = compiled
+
+    @property
+    def n_current(self) -> int:
+        """Number of current components estimated (2, or 3 with ``vertical_current``)."""
+        return 3 if self.vertical_current else 2
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the filter's states."""
+        return EULER_STATE_NAMES + CURRENT_STATE_NAMES[: self.n_current]
+
+    # -- start ----------------------------------------------------------------------
+    def start(
+        self,
+        time: float = 0.0,
+        measurements: Sequence[Measurement] = (),
+        sensors: SensorSuite | None = None,
+    ) -> ExtendedKalmanFilter:
+        """Validate, build, and start from the prior updated by the first samples.
+
+        Parameters
+        ----------
+        time : float, optional
+            Time of the start (s).
+        measurements : sequence of Measurement, optional
+            Samples taken at ``time`` (any sensors, any missing).
+        sensors : SensorSuite, optional
+            The suite the samples come from, used when the filter was given
+            none.
+
+        Returns
+        -------
+        ExtendedKalmanFilter
+            ``self``.
+        """
+        check_instance("model", self.model, VehicleModel, "from build_model()")
+        if "current" not in self.model.terms:
+            raise InputError(
+                "model",
+                f"must have the 'current' term to estimate the current; {self.model.name} has none",
+            )
+        if self.model.structure.lag:
+            raise InputError(
+                "model",
+                "must have no thruster lag (its actual thrusts would be states to estimate)",
+            )
+        if not isinstance(self.vertical_current, bool):
+            raise InputError(
+                "vertical_current", f"must be True or False, got {self.vertical_current!r}"
+            )
+        suite = self.sensors if self.sensors is not None else sensors
+        if suite is None:
+            raise InputError("sensors", "must be given, to the filter or to start()")
+        check_instance("sensors", suite, SensorSuite)
+        nc = self.n_current
+        n = 12 + nc
+        noise = check_vector(
+            "process_noise", self.process_noise, 6, unit="m/s/sqrt(s), rad/s/sqrt(s)",
+            non_negative=True,
+        )  # fmt: skip
+        qc = check_number(
+            "current_noise", self.current_noise, unit="m/s/sqrt(s)", non_negative=True
+        )
+        mean12 = check_state("estimate0", self.estimate0)
+        current0 = (
+            np.array(self.model.params.current, dtype=float)
+            if self.current0 is None
+            else check_vector("current0", self.current0, 3, unit="m/s", what="[north, east, down]")
+        )
+        default_std = np.array(DEFAULT_INITIAL_STD[:12] + (DEFAULT_INITIAL_STD[12],) * nc)
+        std0 = (
+            default_std
+            if self.initial_std is None
+            else check_vector("initial_std", self.initial_std, n, non_negative=True)
+        )
+        if np.any(std0 <= 0):
+            raise InputError("initial_std", f"must be positive, got {std0.tolist()}")
+        gate = self.gate
+        if gate is not None:
+            gate = check_number("gate", gate, positive=True)
+            if gate >= 1.0:
+                raise InputError("gate", f"must be a probability below 1 (or None), got {gate!r}")
+        self.max_step_ = check_number("max_step", self.max_step, unit="s", positive=True)
+        self.max_rejections_ = check_integer("max_rejections", self.max_rejections, minimum=1)
+        time0 = check_number("time", time, unit="s")
+
+        euler = self.model.with_kinematics("euler")
+        key = (euler.structure, nc)
+        fn = _PREDICTIONS.get(key, lambda: make_prediction(euler, nc))
+        self._predict = _KERNELS.get(
+            (key, self.compiled), lambda: FunctionKernel(fn, self.compiled)
+        )
+        self._numbers = np.array(euler.numbers, dtype=float)
+        self._qc = np.concatenate([np.zeros(6), noise**2, np.full(nc, qc**2)])
+        self._gate_probability = gate
+        self._thresholds: dict[int, float] = {}
+        self.sensors_ = suite
+        self.current_fixed_ = current0[nc:].copy()
+        self.state_ = np.concatenate([mean12, current0[:nc]])
+        self.state_[3:6] = _wrap(self.state_[3:6])
+        self.covariance_ = np.diag(std0**2)
+        self.time_ = time0
+        self.counts_ = {name: {"used": 0, "rejected": 0, "forced": 0} for name in suite.names}
+        self._streak = dict.fromkeys(suite.names, 0)
+        self._perfect = {name: bool(np.any(suite[name].std == 0)) for name in suite.names}
+        if measurements:
+            self._update(measurements, iterations=3, gated=False)
+        return self
+
+    # -- prediction -----------------------------------------------------------------
+    def predict(self, thrust: Any, dt: float) -> None:
+        """Propagate the estimate and its covariance over ``dt`` (s) under ``thrust`` (N) held.
+
+        ``thrust`` is the commanded thrust (the filter does not know the
+        plant's thruster errors).  ``dt = 0`` does nothing.
+        """
+        if dt < 0 or not math.isfinite(dt):
+            raise InputError("dt", f"must be a non-negative finite time step (s), got {dt!r}")
+        if dt == 0:
+            return
+        count = max(1, math.ceil(dt / self.max_step_ - 1e-9))
+        h = dt / count
+        thrust = np.asarray(thrust, dtype=float)
+        s, cov = self.state_, self.covariance_
+        qc = self._qc
+        for _ in range(count):
+            s_next, jac = self._predict(s, thrust, h, self._numbers)
+            fq = jac * qc
+            cov = jac @ cov @ jac.T + 0.5 * h * (fq @ jac.T + np.diag(qc))
+            s = np.array(s_next)
+        s[3:6] = _wrap(s[3:6])
+        self.state_ = s
+        self.covariance_ = 0.5 * (cov + cov.T)
+        self.time_ += dt
+
+    # -- update ---------------------------------------------------------------------
+    def update(self, measurements: Sequence[Measurement]) -> list[bool]:
+        """Correct the estimate with samples taken now (at :attr:`time_`).
+
+        Parameters
+        ----------
+        measurements : sequence of Measurement
+            Any of the suite's sensors, at most one sample each is usual.
+
+        Returns
+        -------
+        list of bool
+            Whether each sample was used (``False``: rejected by the gate).
+        """
+        return self._update(measurements, iterations=1, gated=self._gate_probability is not None)
+
+    def _threshold(self, m: int) -> float:
+        t = self._thresholds.get(m)
+        if t is None:
+            assert self._gate_probability is not None
+            t = self._thresholds[m] = float(chdtri(m, 1.0 - self._gate_probability))
+        return t
+
+    def _update(
+        self, measurements: Sequence[Measurement], *, iterations: int, gated: bool
+    ) -> list[bool]:
+        s0, cov = self.state_, self.covariance_
+        rows: list[tuple[str, Any, np.ndarray, np.ndarray]] = []
+        for meas in measurements:
+            if not isinstance(meas, Measurement):
+                raise InputError(
+                    "measurements", f"must hold Measurement objects, got {type(meas).__name__}"
+                )
+            sensor = self.sensors_[meas.sensor]
+            value = np.asarray(meas.value, dtype=float).reshape(-1)
+            if value.size != len(sensor.outputs) or not np.all(np.isfinite(value)):
+                raise InputError(
+                    "measurements",
+                    f"holds a {meas.sensor} sample of {value.size} values or a non-finite one; "
+                    f"expected {len(sensor.outputs)} finite values",
+                )
+            var = np.maximum(sensor.std, NOISE_FLOOR) ** 2
+            rows.append((meas.sensor, sensor.model(), value, var))
+        used = [True] * len(rows)
+        if not rows:
+            return used
+        resid, hf, r_diag = self._linearise(rows, s0)
+        innov = hf @ cov @ hf.T + np.diag(r_diag)
+        if gated:
+            k = 0
+            for i, (name, _, value, _) in enumerate(rows):
+                block = slice(k, k + value.size)
+                k += value.size
+                if self._perfect[name]:
+                    continue  # the truth is never an outlier
+                r = resid[block]
+                if r.size == 1:
+                    nis = float(r[0] * r[0] / innov[block, block][0, 0])
+                else:
+                    nis = float(r @ np.linalg.solve(innov[block, block], r))
+                if nis <= self._threshold(r.size):
+                    self._streak[name] = 0
+                elif self._streak[name] + 1 >= self.max_rejections_:
+                    self._streak[name] = 0  # the filter, not the sensor, is likely wrong
+                    self.counts_[name]["forced"] += 1
+                else:
+                    self._streak[name] += 1
+                    used[i] = False
+            if not all(used):
+                rows = [row for row, ok in zip(rows, used, strict=True) if ok]
+                if rows:
+                    resid, hf, r_diag = self._linearise(rows, s0)
+                    innov = hf @ cov @ hf.T + np.diag(r_diag)
+        for meas, ok in zip(measurements, used, strict=True):
+            self.counts_[meas.sensor]["used" if ok else "rejected"] += 1
+        if not rows:
+            return used
+        s = s0
+        for it in range(iterations):  # iterated EKF: relinearise at the new estimate
+            if it:
+                resid, hf, r_diag = self._linearise(rows, s)
+                resid = resid + hf @ (s - s0)
+                innov = hf @ cov @ hf.T + np.diag(r_diag)
+            gain = np.linalg.solve(innov, hf @ cov).T  # P H^T S^-1 (S, P symmetric)
+            s = s0 + gain @ resid
+        joseph = np.eye(s.size) - gain @ hf
+        cov = joseph @ cov @ joseph.T + (gain * r_diag) @ gain.T
+        s[3:6] = _wrap(s[3:6])
+        self.state_ = s
+        self.covariance_ = 0.5 * (cov + cov.T)
+        return used
+
+    def _linearise(
+        self, rows: Sequence[tuple[str, Any, np.ndarray, np.ndarray]], s: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Stacked residuals y - h(s) (angles wrapped), Jacobians (m, n) and variances."""
+        m = sum(row[2].size for row in rows)
+        resid = np.empty(m)
+        hf = np.zeros((m, s.size))
+        k = 0
+        for _, model, value, _ in rows:
+            y_hat, jac = model.evaluate(s)
+            size = value.size
+            r = value - y_hat
+            if model.any_angle:
+                r[model.angles] = _wrap(r[model.angles])
+            resid[k : k + size] = r
+            hf[k : k + size, :12] = jac
+            k += size
+        return resid, hf, np.concatenate([row[3] for row in rows])
+
+    # -- reading the estimate ---------------------------------------------------------
+    @property
+    def estimate(self) -> np.ndarray:
+        """The estimated 12-vector [eta; nu] (a copy)."""
+        return self.state_[:12].copy()
+
+    @property
+    def current_estimate(self) -> np.ndarray:
+        """The estimated current (NED, m/s), shape (3,); unestimated components fixed."""
+        return np.concatenate([self.state_[12:], self.current_fixed_])
+
+    @property
+    def is_compiled(self) -> bool:
+        """Whether the prediction runs as compiled C (known after :meth:`start`)."""
+        return bool(self._predict.is_compiled)
+
+    @property
+    def std_(self) -> np.ndarray:
+        """Standard deviations of the estimate, shape (n,)."""
+        return np.sqrt(np.diag(self.covariance_))
+
+
+_KERNELS: BoundedCache[FunctionKernel] = BoundedCache(8)

@@ -1,0 +1,209 @@
+"""The EKF: its prediction is the model's RK4 step with exact Jacobians; its update is Kalman's."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from uv_casadi import InputError, VehicleModel, VehicleParams, build_model
+from uv_casadi.closedloop import (
+    ExtendedKalmanFilter,
+    Measurement,
+    Sensor,
+    SensorSuite,
+    make_prediction,
+)
+from uv_casadi.closedloop.kernel import FunctionKernel
+from uv_casadi.simulation import make_step
+
+STEP_RTOL, STEP_ATOL = 1e-12, 1e-12  # the same RK4 step, two constructions
+JACOBIAN_RTOL, JACOBIAN_ATOL = 1e-5, 1e-7  # central differences of step 1e-6
+KALMAN_RTOL, KALMAN_ATOL = 1e-9, 1e-12
+
+STATE = np.array([1.0, 2.0, 3.0, 0.05, -0.1, 0.7, 0.9, 0.05, -0.02, 0.01, 0.02, -0.05])
+THRUST = np.array([3.0, 2.0, 4.0, 5.0])
+
+
+def test_prediction_is_the_model_s_rk4_step_with_the_state_s_current(
+    full_model: VehicleModel,
+) -> None:
+    current = np.array([0.15, -0.25, 0.0])
+    fn = make_prediction(full_model, 2)
+    assert fn.name() == "ekf_predict" and not fn.has_free()
+    assert fn.name_in() == ["state", "thrust", "dt", "numbers"]
+    numbers = full_model.with_kinematics("euler").numbers
+    s = np.concatenate([STATE, current[:2]])
+    nxt, _ = fn(s, THRUST, 0.05, numbers)
+    # the independent path: the Euler model of a vehicle whose own current is that one
+    euler = build_model(full_model.params.replace(current=tuple(current)), "full", "euler")
+    ref = np.asarray(make_step(euler)(STATE, THRUST, 0.05)[0]).ravel()
+    np.testing.assert_allclose(np.asarray(nxt).ravel()[:12], ref, rtol=STEP_RTOL, atol=STEP_ATOL)
+    np.testing.assert_array_equal(np.asarray(nxt).ravel()[12:], current[:2])  # held
+
+
+@pytest.mark.parametrize("n_current", [2, 3])
+def test_prediction_jacobian_is_exact(full_model: VehicleModel, n_current: int) -> None:
+    fn = make_prediction(full_model, n_current)
+    numbers = full_model.with_kinematics("euler").numbers
+    s = np.concatenate([STATE, [0.1, -0.2, 0.05][:n_current]])
+    _, jac = fn(s, THRUST, 0.1, numbers)
+    eps = 1e-6
+    cols = []
+    for i in range(s.size):
+        d = np.zeros(s.size)
+        d[i] = eps
+        hi = np.asarray(fn(s + d, THRUST, 0.1, numbers)[0]).ravel()
+        lo = np.asarray(fn(s - d, THRUST, 0.1, numbers)[0]).ravel()
+        cols.append((hi - lo) / (2 * eps))
+    np.testing.assert_allclose(np.asarray(jac), np.column_stack(cols), rtol=JACOBIAN_RTOL,
+                               atol=JACOBIAN_ATOL)  # fmt: skip
+
+
+def test_kernel_compiled_matches_interpreted_and_keeps_matrix_layout() -> None:
+    x = ca.SX.sym("x", 3)
+    y = ca.SX.sym("y")
+    mat = ca.vertcat(ca.horzcat(x[0], 2 * x[1]), ca.horzcat(3 * x[2], y), ca.horzcat(y * y, 1))
+    fn = ca.Function("kernel_test", [x, y], [x * y, mat], ["x", "y"], ["v", "m"])
+    compiled, interpreted = FunctionKernel(fn, compiled=True), FunctionKernel(fn, compiled=False)
+    assert compiled.is_compiled and not interpreted.is_compiled
+    args = (np.array([1.0, 2.0, 3.0]), 4.0)
+    for a, b in zip(compiled(*args), interpreted(*args), strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(compiled(*args)[1], [[1.0, 4.0], [9.0, 4.0], [16.0, 1.0]])
+
+
+def started(model: VehicleModel, suite: SensorSuite, **kwargs: object) -> ExtendedKalmanFilter:
+    return ExtendedKalmanFilter(model, suite, **kwargs).start(0.0)  # type: ignore[arg-type]
+
+
+def test_update_is_the_kalman_posterior_for_a_linear_sensor(full_model: VehicleModel) -> None:
+    suite = SensorSuite({"dvl": Sensor("dvl", rate=5.0, noise=(0.01, 0.02, 0.03),
+                                       lever_arm=(0.3, 0.0, 0.1))})  # fmt: skip
+    std0 = np.linspace(0.1, 1.4, 14)
+    ekf = started(full_model, suite, estimate0=STATE, initial_std=std0)
+    # a correlated prior: one prediction mixes the states
+    ekf.predict(THRUST, 0.2)
+    x, cov = ekf.state_.copy(), ekf.covariance_.copy()
+    y = np.array([1.0, 0.1, 0.0])
+    h_fn, jac = suite["dvl"].model().evaluate(x)
+    hf = np.zeros((3, 14))
+    hf[:, :12] = jac
+    r_inv = np.diag(1 / np.array([0.01, 0.02, 0.03]) ** 2)
+    post = np.linalg.inv(np.linalg.inv(cov) + hf.T @ r_inv @ hf)  # information form
+    mean = x + post @ hf.T @ r_inv @ (y - h_fn)
+    assert ekf.update([Measurement("dvl", ekf.time_, y)]) == [True]
+    np.testing.assert_allclose(ekf.covariance_, post, rtol=KALMAN_RTOL, atol=KALMAN_ATOL)
+    np.testing.assert_allclose(ekf.state_, mean, rtol=KALMAN_RTOL, atol=KALMAN_ATOL)
+    np.testing.assert_array_equal(ekf.covariance_, ekf.covariance_.T)
+    assert np.all(np.linalg.eigvalsh(ekf.covariance_) > 0)
+
+
+def test_heading_residuals_are_wrapped(full_model: VehicleModel) -> None:
+    suite = SensorSuite({"ahrs": Sensor("ahrs", rate=10.0, noise=0.01)})
+    prior = STATE.copy()
+    prior[5] = math.pi - 0.02
+    ekf = started(full_model, suite, estimate0=prior)
+    measured = np.array([STATE[3], STATE[4], -math.pi + 0.02])  # 0.04 rad away, across +-pi
+    ekf.update([Measurement("ahrs", 0.0, measured)])
+    moved = ekf.state_[5] - prior[5]
+    moved -= 2 * math.pi * round(moved / (2 * math.pi))
+    assert 0 < moved < 0.04 + 1e-12  # towards the sample the short way, not by -2 pi
+    assert -math.pi < ekf.state_[5] <= math.pi
+
+
+def test_missing_samples_change_nothing(full_model: VehicleModel) -> None:
+    ekf = started(full_model, SensorSuite.default(), estimate0=STATE)
+    x, cov = ekf.state_.copy(), ekf.covariance_.copy()
+    assert ekf.update([]) == []
+    ekf.predict(THRUST, 0.0)
+    np.testing.assert_array_equal(ekf.state_, x)
+    np.testing.assert_array_equal(ekf.covariance_, cov)
+
+
+def test_gate_rejects_outliers_and_cannot_lock_the_filter_out(full_model: VehicleModel) -> None:
+    suite = SensorSuite({"position": Sensor("position", rate=1.0, noise=1.0)})
+    std0 = np.array([1.0] * 12 + [0.5] * 2)
+    ekf = started(full_model, suite, estimate0=STATE, initial_std=std0, max_rejections=3)
+    far = Measurement("position", 0.0, STATE[:2] + 50.0)
+    assert ekf.update([far]) == [False]
+    assert ekf.update([far]) == [False]
+    assert ekf.counts_["position"] == {"used": 0, "rejected": 2, "forced": 0}
+    assert ekf.update([far]) == [True]  # the third in a row is let through
+    assert ekf.counts_["position"]["forced"] == 1
+    ungated = started(full_model, suite, estimate0=STATE, initial_std=std0, gate=None)
+    assert ungated.update([far]) == [True]
+
+
+def test_a_perfect_sensor_is_never_gated(full_model: VehicleModel) -> None:
+    std0 = np.array([0.01] * 12 + [0.5] * 2)
+    ekf = started(full_model, SensorSuite.perfect(), estimate0=STATE, initial_std=std0)
+    truth = STATE + 1.0
+    assert ekf.update([Measurement("truth", 0.0, truth)]) == [True]
+    wrapped = truth.copy()
+    wrapped[3:6] -= 2 * np.pi * np.ceil((wrapped[3:6] - np.pi) / (2 * np.pi))
+    np.testing.assert_allclose(ekf.estimate, wrapped, rtol=0, atol=1e-6)
+
+
+def test_start_takes_the_first_samples(full_model: VehicleModel) -> None:
+    suite = SensorSuite.default()
+    samples = suite.schedule(0, 0.01, seed=1).measurements(0, 0, STATE[None, :])
+    ekf = ExtendedKalmanFilter(full_model).start(0.0, samples, suite)
+    std = ekf.std_
+    err = ekf.estimate - STATE
+    assert np.all(np.abs(err) < 5 * std[:12])  # each measured state near its sample
+    assert np.all(std[:12] < 1.1)  # the sensors, not the broad prior, decide
+    np.testing.assert_allclose(ekf.current_estimate, full_model.params.current, rtol=0, atol=1e-9)
+    assert ekf.state_names[-2:] == ("current_north", "current_east")
+
+
+def test_vertical_current_adds_a_state(full_model: VehicleModel) -> None:
+    # interpreted: the fallback where no compiler works gives the same filter
+    ekf = started(full_model, SensorSuite.default(), vertical_current=True, compiled=False)
+    assert not ekf.is_compiled
+    assert ekf.state_.size == 15 and ekf.state_names[-1] == "current_down"
+    ekf.predict(THRUST, 0.25)  # three steps of at most max_step
+    assert ekf.time_ == pytest.approx(0.25, rel=1e-12, abs=0)
+
+
+@pytest.mark.parametrize(
+    ("model_kwargs", "kwargs", "argument"),
+    [
+        ({"terms": "restoring"}, {}, "model"),
+        ({"params": VehicleParams(thruster_time_constant=0.2)}, {}, "model"),
+        ({}, {"gate": 1.5}, "gate"),
+        ({}, {"process_noise": (0.1,) * 5}, "process_noise"),
+        ({}, {"current_noise": -1.0}, "current_noise"),
+        ({}, {"initial_std": (1.0,) * 12}, "initial_std"),
+        ({}, {"estimate0": (0.0,) * 6}, "estimate0"),
+        ({}, {"max_step": 0.0}, "max_step"),
+        ({}, {"max_rejections": 0}, "max_rejections"),
+        ({}, {"vertical_current": 1}, "vertical_current"),
+    ],
+)
+def test_bad_arguments_are_named_at_start(
+    model_kwargs: dict[str, object], kwargs: dict[str, object], argument: str
+) -> None:
+    model = build_model(**{"terms": "full", **model_kwargs})  # type: ignore[arg-type]
+    ekf = ExtendedKalmanFilter(model, SensorSuite.default(), **kwargs)  # type: ignore[arg-type]
+    with pytest.raises(InputError) as err:
+        ekf.start(0.0)
+    assert err.value.argument == argument
+
+
+def test_bad_samples_are_named(full_model: VehicleModel) -> None:
+    ekf = started(full_model, SensorSuite.default())
+    with pytest.raises(InputError) as err:
+        ekf.update([Measurement("sonar", 0.0, np.zeros(1))])
+    assert err.value.argument == "name"
+    with pytest.raises(InputError) as err:
+        ekf.update([Measurement("dvl", 0.0, np.zeros(2))])
+    assert err.value.argument == "measurements"
+    with pytest.raises(InputError) as err:
+        ekf.predict(THRUST, -0.1)
+    assert err.value.argument == "dt"
+    with pytest.raises(InputError) as err:
+        ExtendedKalmanFilter(full_model).start(0.0)
+    assert err.value.argument == "sensors"
