@@ -20,15 +20,50 @@ if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
+    from .closedloop.result import ClosedLoopResult
     from .simulation.results import Trajectory
 
-__all__ = ["plot_comparison", "plot_plan", "plot_trajectory", "rotation_matrices", "save_figure"]
+__all__ = [
+    "plot_comparison",
+    "plot_estimate",
+    "plot_plan",
+    "plot_trajectory",
+    "rotation_matrices",
+    "save_figure",
+]
 
 
 def save_figure(fig: Figure, path: str | os.PathLike[str], dpi: int = 110) -> None:
-    """Save a figure as PNG atomically (whole or not at all)."""
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png", dpi=dpi)
+    """Save a figure atomically (whole or not at all), in the format its suffix names.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    path : path-like
+        ``*.png``, ``*.pdf`` or ``*.svg`` (in any case: ``.PDF`` is PDF).
+    dpi : int, optional
+        Resolution of a PNG (and of any raster part of a PDF or SVG).
+
+    Raises
+    ------
+    InputError
+        ``path``: another suffix, or none (nothing is written).
+    """
+    from pathlib import Path
+
+    from .errors import InputError
+
+    formats = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
+    suffix = Path(path).suffix
+    fmt = formats.get(suffix.lower())
+    if fmt is None:
+        raise InputError(
+            "path",
+            f"{path}: the suffix names the figure's format: .png, .pdf or .svg, got "
+            + (repr(suffix) if suffix else "none"),
+        )
+    with atomic_path(path, suffix=suffix) as tmp:
+        fig.savefig(tmp, format=fmt, dpi=dpi)
 
 
 def _new_figure(figsize: tuple[float, float]) -> Figure:
@@ -238,6 +273,88 @@ def plot_plan(
         for val in (lo.min(), hi.max()):
             if np.isfinite(val):
                 axes[-1].axhline(val, color="k", ls="--", lw=0.8)
+    if title:
+        fig.suptitle(title)
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+def plot_estimate(
+    result: ClosedLoopResult,
+    path: str | os.PathLike[str] | None = None,
+    *,
+    states: Any = None,
+    sigma: float = 2.0,
+    title: str | None = None,
+) -> Figure:
+    """The estimate against the truth, state by state, with its ``sigma``-sigma band.
+
+    Parameters
+    ----------
+    result : ClosedLoopResult
+        From :func:`uv_casadi.closedloop.run_closed_loop`.
+    path : path-like, optional
+        Save the figure there as PNG (atomically).
+    states : sequence of str or int, optional
+        The states to draw (names of ``result.state_names``, or indices);
+        default all of them (the 12-vector and the current).
+    sigma : float, optional
+        Half-width of the band in standard deviations (default 2: about 95 %
+        of a consistent estimator's errors fall inside).
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per state: truth (black), estimate (blue) and the band
+        estimate +- sigma std (shaded); angles in degrees, rates in deg/s.
+        The vertical limits follow the run (the first 5 % of the band, the
+        broad prior's, may be cut).
+    """
+    names = list(result.state_names)
+    if states is None:
+        idx = list(range(len(names)))
+    else:
+        idx = [names.index(s) if isinstance(s, str) else int(s) for s in states]
+    units = {
+        "x": "m", "y": "m", "z": "m", "phi": "deg", "theta": "deg", "psi": "deg",
+        "u": "m/s", "v": "m/s", "w": "m/s", "p": "deg/s", "q": "deg/s", "r": "deg/s",
+    }  # fmt: skip
+    cols = 4 if len(idx) > 4 else len(idx)
+    rows = -(-len(idx) // cols)
+    fig = _new_figure((3.4 * cols, 2.2 * rows + 0.4))
+    axes = fig.subplots(rows, cols, squeeze=False, sharex=True)
+    t = result.t
+    truth, std = result.true_state, result.std()
+    err = result.error()
+    for k, ax in enumerate(axes.ravel()):
+        if k >= len(idx):
+            ax.set_visible(False)
+            continue
+        i = idx[k]
+        name = names[i]
+        unit = units.get(name, "m/s")
+        scale = float(np.degrees(1.0)) if unit.startswith("deg") else 1.0
+        # the estimate drawn on the truth's branch of the angle (no jump at +-pi)
+        shown = (truth[:, i] + err[:, i]) * scale
+        band = sigma * std[:, i] * scale
+        ax.fill_between(t, shown - band, shown + band, color="tab:blue", alpha=0.25, lw=0,
+                        label=f"{sigma:g} sigma")  # fmt: skip
+        ax.plot(t, truth[:, i] * scale, color="k", lw=1.0, label="truth")
+        ax.plot(t, shown, color="tab:blue", lw=1.0, label="estimate")
+        # limits from the run, not from the broad prior's band of the first samples
+        first = len(t) // 20
+        lo = min(np.min(truth[:, i] * scale), np.min(shown), np.min((shown - band)[first:]))
+        hi = max(np.max(truth[:, i] * scale), np.max(shown), np.max((shown + band)[first:]))
+        pad = 0.05 * (hi - lo) if hi > lo else max(abs(hi), 1e-3) * 0.05
+        ax.set_ylim(lo - pad, hi + pad)
+        ax.set_ylabel(f"{name} ({unit})")
+        ax.grid(True, alpha=0.3)
+        if k == 0:
+            ax.legend(fontsize=7, loc="best")
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
     if title:
         fig.suptitle(title)
     if path is not None:

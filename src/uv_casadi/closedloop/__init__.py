@@ -31,6 +31,8 @@ from .estimator import (
     make_prediction,
 )
 from .plant import DEFAULT_DISTURBANCE, Plant, PlantSegment
+from .result import ClosedLoopResult
+from .run import run_closed_loop
 from .sensorfile import (
     load_sensors,
     resolve_sensors,
@@ -57,6 +59,7 @@ __all__ = [
     "DEFAULT_SENSORS",
     "NOISE_FLOOR",
     "SENSOR_KINDS",
+    "ClosedLoopResult",
     "ExtendedKalmanFilter",
     "Measurement",
     "MeasurementModel",
@@ -70,6 +73,7 @@ __all__ = [
     "make_prediction",
     "measurement_model",
     "resolve_sensors",
+    "run_closed_loop",
     "sensors_from_dict",
     "sensors_from_toml",
     "sensors_to_toml",
