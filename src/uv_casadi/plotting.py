@@ -34,9 +34,36 @@ __all__ = [
 
 
 def save_figure(fig: Figure, path: str | os.PathLike[str], dpi: int = 110) -> None:
-    """Save a figure as PNG atomically (whole or not at all)."""
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png", dpi=dpi)
+    """Save a figure atomically (whole or not at all), in the format its suffix names.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    path : path-like
+        ``*.png``, ``*.pdf`` or ``*.svg`` (in any case: ``.PDF`` is PDF).
+    dpi : int, optional
+        Resolution of a PNG (and of any raster part of a PDF or SVG).
+
+    Raises
+    ------
+    InputError
+        ``path``: another suffix, or none (nothing is written).
+    """
+    from pathlib import Path
+
+    from .errors import InputError
+
+    formats = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
+    suffix = Path(path).suffix
+    fmt = formats.get(suffix.lower())
+    if fmt is None:
+        raise InputError(
+            "path",
+            f"{path}: the suffix names the figure's format: .png, .pdf or .svg, got "
+            + (repr(suffix) if suffix else "none"),
+        )
+    with atomic_path(path, suffix=suffix) as tmp:
+        fig.savefig(tmp, format=fmt, dpi=dpi)
 
 
 def _new_figure(figsize: tuple[float, float]) -> Figure:
