@@ -90,6 +90,7 @@ perfect sensor is trusted to this, so the update stays well defined."""
 CURRENT_STATE_NAMES: tuple[str, ...] = ("current_north", "current_east", "current_down")
 
 _PREDICTIONS: BoundedCache[ca.Function] = BoundedCache(8)
+_KERNELS: BoundedCache[FunctionKernel] = BoundedCache(8)
 
 
 def make_prediction(
@@ -193,10 +194,11 @@ class ExtendedKalmanFilter:
         Compile the prediction to C (``None``: unless ``UV_CASADI_NO_COMPILE``
         is set).
 
-    Attributes (after :meth:`start`)
-    --------------------------------
+    Attributes
+    ----------
     state_ : numpy.ndarray, shape (n,)
-        The estimate [12-vector; current].
+        Set by :meth:`start`, as the attributes below: the estimate
+        [12-vector; current].
     covariance_ : numpy.ndarray, shape (n, n)
     time_ : float
         Time of the estimate (s).
@@ -368,6 +370,22 @@ class ExtendedKalmanFilter:
         self.covariance_ = 0.5 * (cov + cov.T)
         self.time_ += dt
 
+    def predict_to(self, thrust: Any, time: float) -> None:
+        """Propagate to ``time`` (s), not before :attr:`time_` (a rounding's worth is forgiven).
+
+        The clock lands on ``time`` exactly, so samples stamped on a grid
+        are met on it.
+        """
+        dt = time - self.time_
+        if dt < 0:
+            if dt < -1e-9 * max(1.0, abs(time)):
+                raise InputError(
+                    "time", f"must not be before the estimate's time {self.time_:g} s, got {time:g}"
+                )
+            dt = 0.0
+        self.predict(thrust, dt)
+        self.time_ = float(time)
+
     # -- update ---------------------------------------------------------------------
     def update(self, measurements: Sequence[Measurement]) -> list[bool]:
         """Correct the estimate with samples taken now (at :attr:`time_`).
@@ -499,6 +517,3 @@ class ExtendedKalmanFilter:
     def std_(self) -> np.ndarray:
         """Standard deviations of the estimate, shape (n,)."""
         return np.sqrt(np.diag(self.covariance_))
-
-
-_KERNELS: BoundedCache[FunctionKernel] = BoundedCache(8)

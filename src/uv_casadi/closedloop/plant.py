@@ -36,7 +36,7 @@ import casadi as ca
 import numpy as np
 
 from ..caching import BoundedCache
-from ..errors import CompilationError, CompilerWarning, InputError
+from ..errors import CompilationError, CompilerWarning, InputError, NonFiniteStateError
 from ..model.paramfile import load_params
 from ..model.params import VehicleParams
 from ..model.vehicle import VehicleModel, build_model
@@ -151,10 +151,16 @@ class Plant:
         Compiled C (``None``: unless ``UV_CASADI_NO_COMPILE`` is set; warns
         and interprets where no compiler works).
 
-    Attributes (after :meth:`reset`)
-    ---------------------------------
+    Attributes
+    ----------
     model_ : VehicleModel
-        The plant's own model (quaternion kinematics).
+        Set by :meth:`reset`, as the attributes below: the plant's own model
+        (quaternion kinematics), built from :attr:`params_`.
+    params_ : VehicleParams
+        The true vehicle, overrides applied.
+    ocean_current_ : OceanCurrent
+    disturbance_ : numpy.ndarray, shape (6,)
+    dt_ : float
     state_ : numpy.ndarray
         The model state now.
     time_ : float
@@ -324,8 +330,6 @@ class Plant:
         NonFiniteStateError
             When the state goes NaN or infinite.
         """
-        from ..errors import NonFiniteStateError
-
         n_thr = self.model_.n_thrusters
         f = check_vector("thrust", thrust, n_thr, unit="N")
         n = check_integer("n_steps", n_steps, minimum=1)

@@ -165,10 +165,10 @@ def run_closed_loop(
             j = i
             while j < len(samples) and samples[j].time == samples[i].time:
                 j += 1
-            estimator.predict(fk, samples[i].time - estimator.time_)
+            estimator.predict_to(fk, samples[i].time)
             estimator.update(samples[i:j])
             i = j
-        estimator.predict(fk, t[k + 1] - estimator.time_)
+        estimator.predict_to(fk, float(t[k + 1]))
         truth[k + 1] = segment.euler_states[-1]
         current[k + 1] = segment.current[-1]
         estimate[k + 1] = estimator.state_

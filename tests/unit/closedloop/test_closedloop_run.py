@@ -218,12 +218,12 @@ def test_mismatched_plants_biases_are_the_documented_ones(
     full_model: VehicleModel, pilot: Autopilot, manoeuvre: str
 ) -> None:
     table = documented_biases()
-    for name, params in MISMATCHES.items():
+    for name, params in {"matched": BASE, **MISMATCHES}.items():
         bias = measure_bias(full_model, pilot, params, manoeuvre)
         north, east = table[(name, manoeuvre)]
         np.testing.assert_allclose(bias.mean, [north, east], rtol=0, atol=BIAS_TOL,
                                    err_msg=f"{name}, {manoeuvre}")  # fmt: skip
-        if manoeuvre == "straight" and not name.startswith(("lift", "gains port")):
+        if manoeuvre == "straight" and name.startswith(("drag", "gains +", "gains -")):
             # along the track (north) the drag balance gives the bias in closed form:
             # g T = k D(u_r) with D ~ u_r^2 => u_r,est = (U - c) sqrt(k / g), bias = ...
             k = 1.2 if "drag +" in name else 0.8 if "drag -" in name else 1.0
@@ -260,6 +260,20 @@ def test_reproducible_from_the_seed(full_model: VehicleModel) -> None:
     first = run_closed_loop(plant, "default", ekf, THRUST, SHORT, seed=13)
     second = run_closed_loop(plant, "default", ekf, THRUST, SHORT, seed=13)
     np.testing.assert_array_equal(first.estimate, second.estimate)
+
+
+def test_the_controller_s_model_does_not_reach_the_plant(full_model: VehicleModel) -> None:
+    """Change the controller's vehicle: the plant's truth under the same thrust and seed stays."""
+    other = full_model.with_params(full_model.params.replace(cd_axial=0.6, mass=30.0))
+    plant = Plant(full_model.params, current=(0.1, 0.2, 0.0), dt=PLANT_DT)
+    runs = [
+        run_closed_loop(plant, "default", ExtendedKalmanFilter(m), THRUST, SHORT, seed=15)
+        for m in (full_model, other)
+    ]
+    np.testing.assert_array_equal(runs[0].truth, runs[1].truth)
+    np.testing.assert_array_equal(runs[0].current, runs[1].current)
+    assert not np.array_equal(runs[0].estimate, runs[1].estimate)
+    assert full_model.params.cd_axial != 0.6 and plant.model_.params.cd_axial != 0.6
 
 
 def test_profile_and_constant_thrust_agree(full_model: VehicleModel) -> None:

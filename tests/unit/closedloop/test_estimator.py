@@ -166,6 +166,14 @@ def test_vertical_current_adds_a_state(full_model: VehicleModel) -> None:
     assert ekf.state_.size == 15 and ekf.state_names[-1] == "current_down"
     ekf.predict(THRUST, 0.25)  # three steps of at most max_step
     assert ekf.time_ == pytest.approx(0.25, rel=1e-12, abs=0)
+    ekf.predict_to(THRUST, 0.3)
+    assert ekf.time_ == 0.3  # the clock lands on the time asked
+    cov = ekf.covariance_.copy()
+    ekf.predict_to(THRUST, 0.3 - 1e-12)  # a rounding's worth before: nothing to predict
+    np.testing.assert_array_equal(ekf.covariance_, cov)
+    with pytest.raises(InputError) as err:
+        ekf.predict_to(THRUST, 0.2)
+    assert err.value.argument == "time"
 
 
 @pytest.mark.parametrize(
