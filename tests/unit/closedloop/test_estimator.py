@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
 
-from uv_casadi import InputError, VehicleModel, VehicleParams, build_model
+from uv_casadi import CompilerWarning, InputError, VehicleModel, VehicleParams, build_model
 from uv_casadi.closedloop import (
     ExtendedKalmanFilter,
     Measurement,
@@ -215,3 +216,16 @@ def test_bad_samples_are_named(full_model: VehicleModel) -> None:
     with pytest.raises(InputError) as err:
         ExtendedKalmanFilter(full_model).start(0.0)
     assert err.value.argument == "sensors"
+
+
+def test_without_a_compiler_the_kernel_warns_and_interprets(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    monkeypatch.setenv("UV_CASADI_CACHE_DIR", str(tmp_path))  # a cold cache
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    x = ca.SX.sym("x", 2)
+    fn = ca.Function("kernel_nocc", [x], [2 * x], ["x"], ["y"])
+    with pytest.warns(CompilerWarning, match="no C compiler"):
+        kernel = FunctionKernel(fn, compiled=True)
+    assert not kernel.is_compiled
+    np.testing.assert_array_equal(kernel(np.array([1.0, 2.0]))[0], [2.0, 4.0])

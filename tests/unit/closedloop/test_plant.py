@@ -9,7 +9,14 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from uv_casadi import InputError, VehicleModel, VehicleParams, build_model, simulate
+from uv_casadi import (
+    CompilerWarning,
+    InputError,
+    VehicleModel,
+    VehicleParams,
+    build_model,
+    simulate,
+)
 from uv_casadi.closedloop import OceanCurrent, Plant
 from uv_casadi.model import params_to_toml
 
@@ -154,3 +161,17 @@ def test_advance_checks_its_arguments() -> None:
     with pytest.raises(InputError) as err:
         Plant().reset(seed=-1)
     assert err.value.argument == "seed"
+
+
+def test_without_a_compiler_the_plant_warns_and_runs(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    monkeypatch.setenv("UV_CASADI_CACHE_DIR", str(tmp_path))  # a cold cache
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    plant = Plant(current=(0.1, 0.0, 0.0), disturbance=QUIET, dt=0.05, compiled=True)
+    with pytest.warns(CompilerWarning, match="no C compiler"):
+        plant.reset(X0, seed=10)
+    seg = plant.advance(THRUST, 4)
+    ref = Plant(current=(0.1, 0.0, 0.0), disturbance=QUIET, dt=0.05, compiled=False)
+    np.testing.assert_allclose(seg.euler_states, ref.reset(X0, seed=10).advance(THRUST, 4)
+                               .euler_states, rtol=SAME_RTOL, atol=SAME_ATOL)  # fmt: skip
