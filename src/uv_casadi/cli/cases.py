@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import time
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -12,8 +12,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import SimulationError
-from .common import EXIT_OK, Command, NumericalFailureError, UsageError, thrust_label
-from .output import print_json, sidecar_record, write_with_sidecar
+from .common import EXIT_OK, Command, NumericalFailureError, check_out_dir, thrust_label
+from .output import print_json, sidecar_record, write_error, write_with_sidecar
 from .parser import CASE_MODELS
 from .vehicle import model_from_args, params_from_args
 
@@ -41,9 +41,8 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from ..simulation.runner import PAPER_CASES, simulate
 
     out_dir = Path(args.out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise UsageError.for_flag("--out-dir", f"{out_dir} exists and is not a folder")
-    presets = args.model or list(CASE_MODELS)
+    presets = list(dict.fromkeys(args.model or CASE_MODELS))  # each once
+    check_out_dir("--out-dir", args.out_dir, _file_names(presets, PAPER_CASES, args.no_plot))
     params = params_from_args(args)
     models = {preset: model_from_args(args, preset, params) for preset in presets}
     compiled = False if args.no_compile else None
@@ -56,7 +55,10 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 traj = simulate(model, thrust, t_final=args.t_final, dt=args.dt, compiled=compiled)
             except SimulationError as exc:
                 raise NumericalFailureError(f"{case} {preset}: {exc}", time=exc.time) from None
-            out_dir.mkdir(parents=True, exist_ok=True)  # after the first run checked the input
+            try:  # after the first run checked the input
+                out_dir.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:  # checked before any work; made unwritable since
+                raise write_error("--out-dir", out_dir, exc) from None
             stem = out_dir / f"{case}_{preset}"
             integrator = {k: v for k, v in traj.meta["integrator"].items() if k != "wall_time_s"}
             record = sidecar_record(
@@ -66,10 +68,10 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 case={"name": case, "thrust": list(thrust), "section": "6.2"},
             )
             title = f"{case} {thrust_label(thrust)}, {model.name} model"
-            files = [write_with_sidecar(f"{stem}.csv", traj.to_csv, record)]
+            files = [write_with_sidecar(f"{stem}.csv", traj.to_csv, record, flag="--out-dir")]
             if not args.no_plot:
                 plot = partial(traj.plot, title=title)
-                files.append(write_with_sidecar(f"{stem}.png", plot, record))
+                files.append(write_with_sidecar(f"{stem}.png", plot, record, flag="--out-dir"))
             rows.append(
                 {"case": case, "model": preset, "thrust": list(thrust), **traj.summary(),
                  "files": files}
@@ -83,6 +85,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 out_dir / f"{case}_compare.png",
                 partial(plot_comparison, trajs, title=title),
                 record,
+                flag="--out-dir",
             )
     elapsed = time.perf_counter() - t0
     if args.json:
@@ -90,6 +93,17 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         return EXIT_OK
     _print_table(args, rows, out_dir)
     return EXIT_OK
+
+
+def _file_names(presets: list[str], cases: Iterable[str], no_plot: bool) -> list[str]:
+    """The files a run writes in ``--out-dir`` (each with its sidecar)."""
+    names = []
+    for case in cases:
+        for preset in presets:
+            names += [f"{case}_{preset}.csv"] + ([] if no_plot else [f"{case}_{preset}.png"])
+        if len(presets) > 1 and not no_plot:
+            names.append(f"{case}_compare.png")
+    return names
 
 
 def _print_table(args: argparse.Namespace, rows: list[dict[str, Any]], out_dir: Path) -> None:

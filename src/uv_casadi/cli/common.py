@@ -24,8 +24,9 @@ values, degrees, output paths, combinations of flags) is checked here.
 from __future__ import annotations
 
 import math
+import os
 import re
-from collections.abc import Callable, Collection, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -40,13 +41,15 @@ __all__ = [
     "EXIT_INTERRUPTED",
     "EXIT_NUMERICAL",
     "EXIT_OK",
+    "PLOT_SUFFIXES",
     "PROG",
     "Command",
     "CommandError",
     "NumericalFailureError",
     "RequestNotMetError",
     "UsageError",
-    "check_out_path",
+    "check_out_dir",
+    "check_outputs",
     "floats",
     "state_from_degrees",
     "thrust_label",
@@ -311,20 +314,119 @@ def state_from_degrees(flag: str, text: str, counts: tuple[int, ...] = (12,)) ->
     return values
 
 
-def check_out_path(flag: str, path: str | None) -> None:
-    """An output file's folder exists and the name is not a folder (before any work).
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+"""The formats of a figure, chosen by its file's suffix (any case), as
+:func:`uv_casadi.plotting.save_figure` writes them."""
+
+
+def _checked_path(flag: str, path: str | os.PathLike[str], what: str = "") -> Path:
+    """:func:`~uv_casadi.files.check_output_path` in the command line's terms (``flag``)."""
+    from ..files import check_output_path
+
+    try:
+        return check_output_path(path, argument=flag)
+    except InputError as exc:
+        raise UsageError.for_flag(flag, what + exc.detail) from None
+
+
+def check_outputs(
+    outputs: Sequence[tuple[str, str | None]], *, figures: Collection[str] = ("--plot",)
+) -> list[Path]:
+    """Every file a run will write, checked before any work; nothing written if one is bad.
+
+    Each file and its ``.json`` sidecar must be writable where it is
+    (:func:`~uv_casadi.files.check_output_path`: the folder exists and is
+    writable; not a folder, a device, a FIFO or a socket, nor under
+    ``/proc``, ``/sys`` or ``/dev``; a symbolic link is written through),
+    a figure's suffix must name its format (:data:`PLOT_SUFFIXES`), and no two
+    of the files (sidecars included) may be the same file.
+
+    Parameters
+    ----------
+    outputs : sequence of (flag, path or None)
+        In the order the command writes them (``[("--out", ...), ("--plot",
+        ...)]``); a None path is not written.
+    figures : collection of str, optional
+        The flags whose files are figures (their suffix names the format).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The real paths the files (then their sidecars) will replace.
 
     Raises
     ------
     UsageError
+        Naming the flag of the first bad file (for a clash, the later flag).
     """
-    if path is None:
-        return
-    folder = Path(path).parent
-    if not folder.is_dir():
-        raise UsageError.for_flag(flag, f"folder {folder} does not exist")
-    if Path(path).is_dir():
-        raise UsageError.for_flag(flag, f"{path} is a folder, expected a file name")
+    from ..files import sidecar_path
+
+    claimed: dict[Path, str] = {}
+
+    def claim(flag: str, real: Path, role: str, name: str) -> None:
+        if real in claimed:
+            raise UsageError.for_flag(
+                flag,
+                f"{name} would be written as {role} and as {claimed[real]}; "
+                "each output needs a file of its own",
+            )
+        claimed[real] = role
+
+    for flag, path in outputs:
+        if path is None:
+            continue
+        claim(flag, _checked_path(flag, path), f"{flag}'s file", str(path))
+        if flag in figures and Path(path).suffix.lower() not in PLOT_SUFFIXES:
+            suffix = Path(path).suffix
+            raise UsageError.for_flag(
+                flag,
+                f"{path}: the suffix names the figure's format: "
+                f"{', '.join(PLOT_SUFFIXES[:-1])} or {PLOT_SUFFIXES[-1]}, got "
+                + (repr(suffix) if suffix else "none"),
+            )
+        side = sidecar_path(path)  # a name of its own: checked above
+        claim(flag, _checked_path(flag, side, "sidecar "), f"{flag}'s sidecar", str(side))
+    return list(claimed)
+
+
+def check_out_dir(flag: str, path: str, names: Iterable[str]) -> Path:
+    """An output folder (made if missing) and the files ``names`` in it, checked before any work.
+
+    The folder is a folder, or can be made (its nearest existing ancestor is
+    a writable folder); nothing under ``/proc``, ``/sys`` or ``/dev``; each
+    file of ``names`` and its sidecar as for :func:`check_outputs`.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder's real path.
+
+    Raises
+    ------
+    UsageError
+        Naming ``flag``.
+    """
+    from ..files import PSEUDO_FILESYSTEMS
+
+    dest = Path(os.path.realpath(path or "."))
+    for root in PSEUDO_FILESYSTEMS:
+        if dest == Path(root) or Path(root) in dest.parents:
+            raise UsageError.for_flag(flag, f"{path}: is under {root}, not a place for files")
+    if dest.exists():
+        if not dest.is_dir():
+            raise UsageError.for_flag(flag, f"{path}: exists and is not a folder")
+        if not os.access(dest, os.W_OK | os.X_OK):
+            raise UsageError.for_flag(flag, f"{path}: the folder is not writable")
+        check_outputs([(flag, str(Path(path) / name)) for name in names])
+        return dest
+    ancestor = dest.parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise UsageError.for_flag(flag, f"{path}: cannot be made, {ancestor} is not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise UsageError.for_flag(flag, f"{path}: cannot be made, {ancestor} is not writable")
+    return dest
 
 
 def thrust_label(thrust: Any) -> str:

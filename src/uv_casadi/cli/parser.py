@@ -27,6 +27,8 @@ X0_HELP = (
     "(m, deg, m/s, deg/s; default: at rest at the origin)"
 )
 
+PLOT_HELP = "write the figure here: .png, .pdf or .svg, as the suffix says (and a .json sidecar)"
+
 
 class Parser(argparse.ArgumentParser):
     """An :class:`argparse.ArgumentParser` whose errors raise :class:`~.common.UsageError`."""
@@ -183,7 +185,7 @@ def _simulate(cmd: CommandFlags) -> None:
     _model_options(cmd)
     cmd.value("--x0", help=X0_HELP)
     cmd.value("--out", help="write the trajectory CSV here (and a .json sidecar)")
-    cmd.value("--plot", help="write a PNG figure here (and a .json sidecar)")
+    cmd.value("--plot", help=PLOT_HELP)
     _json_option(cmd)
 
 
@@ -232,8 +234,9 @@ def _plan(cmd: CommandFlags) -> None:
     cmd.switch("--free-time", group=timing, help="optimise the duration too")
     cmd.value("--objective", default="energy", help="energy (default) or time")
     cmd.value(
-        "--time-weight", type=float, default=1.0,
-        help="weight (N^2) of the duration in the energy objective with --free-time (default 1)",
+        "--time-weight", type=float,
+        help="weight (N^2) of the duration in the energy objective; only with --free-time "
+        "(default 1)",
     )  # fmt: skip
     cmd.value("--intervals", type=int, default=100, help="shooting intervals (default 100)")
     cmd.value("--substeps", type=int, default=4, help="RK4 steps per interval (default 4)")
@@ -262,7 +265,7 @@ def _plan(cmd: CommandFlags) -> None:
     cmd.value("--kinematics", default="quaternion", help=argparse.SUPPRESS)
     _params_options(cmd)
     cmd.value("--out", help="write the plan's trajectory CSV (and a .json sidecar)")
-    cmd.value("--plot", help="write the plan's figure (PNG, and a .json sidecar)")
+    cmd.value("--plot", help=PLOT_HELP)
     _json_option(cmd)
 
 

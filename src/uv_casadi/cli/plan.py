@@ -20,7 +20,8 @@ from .common import (
     EXIT_OK,
     Command,
     RequestNotMetError,
-    check_out_path,
+    UsageError,
+    check_outputs,
     floats,
     state_from_degrees,
 )
@@ -86,18 +87,24 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if args.target_tol:
         position_tol, attitude_tol = floats("--target-tol", args.target_tol, 2)
         tolerance = (position_tol, math.radians(attitude_tol))
-    check_out_path("--out", args.out)
-    check_out_path("--plot", args.plot)
+    energy_in_free_time = args.objective == "energy" and args.free_time
+    if args.time_weight is not None and (not args.free_time or args.objective == "time"):
+        needs = "needs --free-time" if not args.free_time else "is not for --objective time"
+        raise UsageError.for_flag(
+            "--time-weight",
+            f"weighs the duration in the energy objective with --free-time; it {needs}",
+        )
+    time_weight = 1.0 if args.time_weight is None else args.time_weight
+    check_outputs([("--out", args.out), ("--plot", args.plot)])
     model = model_from_args(args)
     t_build = time.perf_counter()
-    energy_in_free_time = args.objective == "energy" and args.free_time
     planner = Planner(
         model,
         intervals=args.intervals,
         t_final=20.0 if args.t_final is None else args.t_final,
         free_time=args.free_time,
         objective=args.objective,
-        time_weight=args.time_weight if energy_in_free_time else 0.0,
+        time_weight=time_weight if energy_in_free_time else 0.0,
         substeps=args.substeps,
         thrust_min=args.thrust_min,
         thrust_max=args.thrust_max,
@@ -136,7 +143,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     )
     written = []
     if args.out:
-        written.append(write_with_sidecar(args.out, traj.to_csv, record))
+        written.append(write_with_sidecar(args.out, traj.to_csv, record, flag="--out"))
     if args.plot:
         from ..plotting import plot_plan
 
@@ -145,7 +152,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         draw = partial(
             plot_plan, traj, obstacles=obstacles, target=target, thrust_bounds=bounds, title=title
         )
-        written.append(write_with_sidecar(args.plot, draw, record))
+        written.append(write_with_sidecar(args.plot, draw, record, flag="--plot"))
     if args.json:
         print_json({**summary, "status": "ok", "command": "plan",
                     **{k: v for k, v in traj.summary().items() if k != "t_final"},

@@ -14,7 +14,7 @@ from .common import (
     EXIT_OK,
     Command,
     UsageError,
-    check_out_path,
+    check_outputs,
     floats,
     state_from_degrees,
     thrust_label,
@@ -53,8 +53,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise UsageError.for_flag(
             "--t-final", "not allowed with --thrust-file (the run ends at its last t)"
         )
-    check_out_path("--out", args.out)
-    check_out_path("--plot", args.plot)
+    check_outputs([("--out", args.out), ("--plot", args.plot)])
     t_build = time.perf_counter()
     model = model_from_args(args)
     thrust: Any
@@ -79,9 +78,10 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     title = f"{model.name}, thrust {thrust_label(traj.thrust[0])}"
     written = []
     if args.out:
-        written.append(write_with_sidecar(args.out, traj.to_csv, record))
+        written.append(write_with_sidecar(args.out, traj.to_csv, record, flag="--out"))
     if args.plot:
-        written.append(write_with_sidecar(args.plot, partial(traj.plot, title=title), record))
+        draw = partial(traj.plot, title=title)
+        written.append(write_with_sidecar(args.plot, draw, record, flag="--plot"))
     write_s = time.perf_counter() - t_write
     if args.json:
         print_json(

@@ -13,7 +13,65 @@ from uv_casadi.cli import main
 from uv_casadi.cli.app import COMMANDS
 from uv_casadi.cli.parser import build_command_line
 
-from .cli_run import run
+from .cli_run import assert_bad_input, run
+
+BASE = {
+    "simulate": ["simulate", "--thrust", "1,2,3,4", "--t-final", "0.1"],
+    "cases": ["cases", "--no-plot", "--t-final", "0.1"],
+    "linearize": ["linearize"],
+    "plan": ["plan", "--target", "1,0,0,0,0,0"],
+}
+"""Each command with what it requires: one flag more, and it must refuse."""
+
+NUMBERS = {
+    ("simulate", "--thrust"): "1,{},3,4",
+    ("simulate", "--x0"): "0,0,0,0,0,0,0,0,0,0,0,{}",
+    ("simulate", "--current"): "0,{},0",
+    ("cases", "--current"): "0,{},0",
+    ("linearize", "--current"): "0,{},0",
+    ("plan", "--current"): "0,{},0",
+    ("plan", "--target"): "{},0,0,0,0,0",
+    ("plan", "--start"): "0,0,0,{},0,0",
+    ("plan", "--depth-window"): "-1,{}",
+    ("plan", "--obstacle"): "1,1,1,{}",
+    ("plan", "--waypoint"): "1,{},0",
+    ("plan", "--target-tol"): "{},1",
+}
+"""The flags of comma-separated numbers (one of them not finite), by command."""
+
+
+def numeric_flags() -> list[tuple[str, str, str]]:
+    """Every flag of a number (``type=float`` or ``int``), and of comma-separated numbers."""
+    found = []
+    for name, cmd in build_command_line().commands.items():
+        for action in cmd.parser._actions:
+            if action.type in (float, int) and name in BASE:
+                found.append((name, action.option_strings[0], "{}"))
+    found += [(name, flag, text) for (name, flag), text in NUMBERS.items()]
+    return found
+
+
+@pytest.mark.parametrize(("command", "flag", "text"), numeric_flags())
+@pytest.mark.parametrize("value", ["inf", "-inf", "nan"])
+def test_every_number_must_be_finite(
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    command: str,
+    flag: str,
+    text: str,
+    value: str,
+) -> None:
+    """--time-weight inf once reached IPOPT; no number of any command may be infinite or NaN."""
+    argv = [*BASE[command], flag, text.format(value)]
+    if command == "cases":
+        argv += ["--out-dir", str(tmp_path / "out")]
+    if flag == "--time-weight":
+        argv.append("--free-time")
+    if flag == "--current":
+        argv += ["--model", "full"]
+    ran = run(capsys, *argv)
+    assert_bad_input(ran, flag)
+    assert not (tmp_path / "out").exists()
 
 
 def test_the_entry_points_are_the_functions() -> None:

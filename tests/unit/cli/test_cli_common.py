@@ -12,7 +12,8 @@ from uv_casadi.cli.common import (
     RequestNotMetError,
     UsageError,
     argparse_usage_error,
-    check_out_path,
+    check_out_dir,
+    check_outputs,
     floats,
     state_from_degrees,
     thrust_label,
@@ -123,13 +124,46 @@ def test_state_from_degrees() -> None:
         state_from_degrees("--x0", "0,0,0,0,0,0")
 
 
-def test_check_out_path(tmp_path: Path) -> None:
-    check_out_path("--out", None)
-    check_out_path("--out", str(tmp_path / "a.csv"))
-    with pytest.raises(UsageError, match=r"^argument --out: folder .* does not exist$"):
-        check_out_path("--out", str(tmp_path / "no" / "a.csv"))
-    with pytest.raises(UsageError, match="is a folder"):
-        check_out_path("--plot", str(tmp_path))
+def test_check_outputs(tmp_path: Path) -> None:
+    """Each file and its sidecar checked; the real paths, in order; the later flag named."""
+    a, b = tmp_path / "a.csv", tmp_path / "b.png"
+    assert check_outputs([("--out", None), ("--plot", None)]) == []
+    assert check_outputs([("--out", str(a)), ("--plot", str(b))]) == [
+        a, tmp_path / "a.csv.json", b, tmp_path / "b.png.json",
+    ]  # fmt: skip
+    with pytest.raises(UsageError, match=r"^argument --out: .*/no/a\.csv: cannot be written"):
+        check_outputs([("--out", str(tmp_path / "no" / "a.csv"))])
+    with pytest.raises(UsageError, match=r"^argument --plot: .*: is a folder"):
+        check_outputs([("--plot", str(tmp_path))])
+    (tmp_path / "k.csv.json").mkdir()
+    with pytest.raises(UsageError, match=r"^argument --out: sidecar .*k\.csv\.json: is a folder"):
+        check_outputs([("--out", str(tmp_path / "k.csv"))])
+    with pytest.raises(UsageError, match=r"^argument --plot: .*got '\.jpg'$"):
+        check_outputs([("--plot", str(tmp_path / "f.jpg"))])
+    with pytest.raises(UsageError, match=r"^argument --plot: .*got none$"):
+        check_outputs([("--plot", str(tmp_path / "f"))])
+    assert check_outputs([("--plot", str(tmp_path / "f.SVG"))])[0].name == "f.SVG"
+    assert check_outputs([("--out", str(tmp_path / "f.jpg"))], figures=())  # not a figure
+    with pytest.raises(UsageError, match=r"^argument --plot: .* as --plot's file and as --out's"):
+        check_outputs([("--out", str(a)), ("--plot", str(a))])
+
+
+def test_check_out_dir(tmp_path: Path) -> None:
+    assert check_out_dir("--out-dir", str(tmp_path), ["a.csv"]) == tmp_path
+    assert check_out_dir("--out-dir", str(tmp_path / "new" / "deeper"), ["a.csv"]) == (
+        tmp_path / "new" / "deeper"
+    )
+    (tmp_path / "a.csv.json").mkdir()
+    with pytest.raises(UsageError, match=r"^argument --out-dir: sidecar .*a\.csv\.json: is a"):
+        check_out_dir("--out-dir", str(tmp_path), ["a.csv"])
+    (tmp_path / "f").write_text("")
+    with pytest.raises(UsageError, match=r"^argument --out-dir: .*f: exists and is not a folder"):
+        check_out_dir("--out-dir", str(tmp_path / "f"), [])
+    with pytest.raises(UsageError, match=r"cannot be made, .*f is not a folder$"):
+        check_out_dir("--out-dir", str(tmp_path / "f" / "sub"), [])
+    for pseudo in ("/proc/xx", "/sys/xx", "/dev/xx", "/proc"):
+        with pytest.raises(UsageError, match=r"^argument --out-dir: .*: is under /"):
+            check_out_dir("--out-dir", pseudo, [])
 
 
 def test_thrust_label() -> None:

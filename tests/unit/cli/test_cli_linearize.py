@@ -35,6 +35,7 @@ def test_linearize_json(capsys: pytest.CaptureFixture[str]) -> None:
     [
         (["linearize", "--speed", "-1"], "--speed"),
         (["linearize", "--speed", "inf"], "--speed"),
+        (["linearize", "--speed", "1e160"], "--speed"),  # trim_cruise: at most 100 m/s
         (["linearize", "--speed", "fast"], "--speed"),
         (["linearize", "--model", "sporty"], "--model"),
         (["linearize", "--terms", "drag"], "--terms"),
@@ -78,3 +79,11 @@ def test_no_cruise_exits_3(
     assert ran.err == "uv-casadi: cannot cruise at 2 m/s: no level cruise\n"
     report = ran.json()
     assert report["status"] == "refused" and report["exit_code"] == 3
+
+
+def test_an_absurd_speed_is_refused_in_words(capsys: pytest.CaptureFixture[str]) -> None:
+    """1e160 m/s once overflowed the drag; trim_cruise refuses it, named as --speed."""
+    ran = run(capsys, "linearize", "--speed", "1e160", "--json")
+    assert_bad_input(ran, "--speed")
+    assert ran.err.startswith("uv-casadi: error: argument --speed: must be at most 100 m/s")
+    assert_json_error(ran, "--speed")

@@ -117,6 +117,12 @@ def test_negative_values_as_typed_and_the_text_output(
         (["plan", "--target", "5,0,0,0,0,0", "--t-final", "5", "--free-time"], 2, "--free-time"),
         (["plan", "--target", "5,0,0,0,0,0", "--free-time", "--time-weight", "0"], 2,
          "--time-weight"),
+        (["plan", "--target", "5,0,0,0,0,0", "--free-time", "--time-weight", "inf"], 2,
+         "--time-weight"),
+        (["plan", "--target", "5,0,0,0,0,0", "--time-weight", "5"], 2, "--time-weight"),
+        (["plan", "--target", "5,0,0,0,0,0", "--time-weight", "inf"], 2, "--time-weight"),
+        (["plan", "--target", "5,0,0,0,0,0", "--free-time", "--objective", "time",
+          "--time-weight", "5"], 2, "--time-weight"),
         (["plan", "--target", "5,0,0,0,0,0", "--t-final", "-1"], 2, "--t-final"),
         (["plan", "--target", "5,0,0,0,0,0", "--thrust-max", "nan"], 2, "--thrust-max"),
         (["plan", "--target", "5,0,0,0,0,0", "--out", "/nonexistent/p.csv"], 2, "--out"),
@@ -181,6 +187,18 @@ def test_every_keyword_of_the_table_names_its_flag(
     ran = run(capsys, "plan", "--target", "5,0,0,0,0,0")
     note = " (angles in radians)" if argument in plan_command.IN_RADIANS else ""
     assert ran.err == f"uv-casadi: error: argument {flag}: is not what was expected{note}\n"
+
+
+def test_time_weight_needs_free_time(capsys: pytest.CaptureFixture[str]) -> None:
+    """Without --free-time the weight was once ignored in silence; now it is refused."""
+    ran = run(capsys, "plan", "--target", "5,0,0,0,0,0", "--time-weight", "5", "--json")
+    assert_bad_input(ran, "--time-weight")
+    assert ran.err.endswith("with --free-time; it needs --free-time\n")
+    assert_json_error(ran, "--time-weight")
+    ran = run(capsys, "plan", "--target", "5,0,0,0,0,0", "--free-time", "--objective", "time",
+              "--time-weight", "5")  # fmt: skip
+    assert_bad_input(ran, "--time-weight")
+    assert ran.err.endswith("it is not for --objective time\n")
 
 
 def test_an_attitude_typed_in_degrees_is_quoted_in_radians(

@@ -135,6 +135,22 @@ def test_thrust_file_errors(capsys: pytest.CaptureFixture[str], tmp_path: Path) 
     assert "--thrust-file" in ran.err
 
 
+@pytest.mark.parametrize("flag", ["--thrust-file", "--params"])
+def test_binary_junk_is_not_a_text_file(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, flag: str
+) -> None:
+    junk = tmp_path / "junk"
+    junk.write_bytes(b"t,f1\n\x00\xff\xfe\x89PNG\r\n\x1a\n" + bytes(range(256)))
+    argv = (
+        ["--thrust-file", str(junk)] if flag == "--thrust-file" else [*THRUST[1:], flag, str(junk)]
+    )
+    ran = run(capsys, "simulate", *argv, "--json")
+    assert_bad_input(ran, flag)
+    assert ran.err.startswith(f"uv-casadi: error: argument {flag}: ")
+    assert "is not a text file" in ran.err
+    assert_json_error(ran, flag)
+
+
 def test_negative_values_work_as_typed(capsys: pytest.CaptureFixture[str]) -> None:
     ran = run(capsys, "simulate", "--thrust", "-10,10,-10,10", "--t-final", "1",
               "--x0", "-1,0,0,-5,0,0,0,0,0,0,0,-3", "--json")  # fmt: skip
