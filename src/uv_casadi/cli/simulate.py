@@ -1,12 +1,23 @@
-"""``uv-casadi simulate``: one run under constant thrust or a thrust file."""
+"""``uv-casadi simulate``: one run under constant thrust or a thrust file.
+
+A run of more than :data:`STREAM_STEPS` steps is simulated in pieces of
+:data:`CHUNK_STEPS` (:func:`~uv_casadi.simulation.runner.simulate_chunks`):
+each piece's rows are appended to the temporary file of ``--out``'s atomic
+write (the same bytes as :meth:`~uv_casadi.simulation.results.Trajectory.to_csv`
+of the whole run), ``--plot`` draws a copy of at most :data:`PLOT_ROWS`
+rows (every k-th, and the last), and the final state comes from the last
+piece, so memory stays that of one piece however long the run.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from collections.abc import Sequence
+from contextlib import nullcontext
 from functools import partial
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -19,10 +30,19 @@ from .common import (
     state_from_degrees,
     thrust_label,
 )
-from .output import print_json, sidecar_record, write_with_sidecar
+from .output import csv_stream, print_json, sidecar_record, write_with_sidecar
 from .vehicle import model_flags, model_from_args
 
-__all__ = ["COMMAND", "execute", "flags"]
+__all__ = ["CHUNK_STEPS", "COMMAND", "PLOT_ROWS", "STREAM_STEPS", "execute", "flags"]
+
+STREAM_STEPS = 200_000
+"""A run of more steps than this is simulated in pieces and streamed to ``--out``."""
+
+CHUNK_STEPS = 100_000
+"""Steps per piece of a streamed run (about 30 MB of arrays)."""
+
+PLOT_ROWS = 20_000
+"""The most rows of a streamed run that ``--plot`` draws (every k-th row, and the last)."""
 
 FLAGS = {
     "dt": "--dt",
@@ -70,17 +90,26 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     build_s = time.perf_counter() - t_build
     t_sim = time.perf_counter()
     compiled = False if args.no_compile else None
-    traj = simulate(model, thrust, t_final=t_final, dt=dt, x0=x0, compiled=compiled)
+    run_args: dict[str, Any] = {"t_final": t_final, "dt": dt, "x0": x0, "compiled": compiled}
+    steps = _steps(thrust, t_final, dt)
+    streamed = steps > STREAM_STEPS
+    written = []
+    if streamed:  # the CSV written while simulating, the figure of a decimated copy after
+        with csv_stream(args.out, "--out") if args.out else nullcontext() as fh:
+            last, drawn = _stream(model, thrust, steps, fh, run_args)
+    else:
+        last = drawn = simulate(model, thrust, **run_args)
     sim_s = time.perf_counter() - t_sim
     t_write = time.perf_counter()
-    integrator = {k: v for k, v in traj.meta["integrator"].items() if k != "wall_time_s"}
+    meta = last.meta["integrator"]
+    integrator = {k: v for k, v in meta.items() if k != "wall_time_s"}
     record = sidecar_record(argv, model, integrator=integrator)
-    title = f"{model.name}, thrust {thrust_label(traj.thrust[0])}"
-    written = []
     if args.out:
-        written.append(write_with_sidecar(args.out, traj.to_csv, record, flag="--out"))
+        write = None if streamed else last.to_csv
+        written.append(write_with_sidecar(args.out, write, record, flag="--out"))
     if args.plot:
-        draw = partial(traj.plot, title=title)
+        title = f"{model.name}, thrust {thrust_label(drawn.thrust[0])}"
+        draw = partial(drawn.plot, title=title)
         written.append(write_with_sidecar(args.plot, draw, record, flag="--plot"))
     write_s = time.perf_counter() - t_write
     if args.json:
@@ -89,16 +118,17 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 "status": "ok",
                 "command": "simulate",
                 "model": model.describe(),
-                **traj.summary(),
-                "steps": len(traj) - 1,
-                "dt": traj.meta["integrator"]["dt"],
-                "compiled": traj.meta["integrator"]["compiled"],
+                **last.summary(),
+                "steps": meta["steps"],
+                "dt": meta["dt"],
+                "compiled": meta["compiled"],
+                "streamed": streamed,
                 "timings": {"build_s": build_s, "simulate_s": sim_s, "write_s": write_s},
                 "files": written,
             }
         )
         return EXIT_OK
-    s = traj.summary()
+    s = last.summary()
     pos, att = s["position"], np.degrees(s["attitude"])
     print(
         f"t = {s['t_final']:g} s: position ({pos[0]:.3f}, {pos[1]:.3f}, {pos[2]:.3f}) m, "
@@ -108,6 +138,60 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     for f in written:
         print(f"wrote {f}")
     return EXIT_OK
+
+
+def _steps(thrust: Any, t_final: float | None, dt: float) -> int:
+    """How many steps the run will take; 0 when the library is to refuse its numbers."""
+    if t_final is None:  # a thrust file's profile, one row per step
+        return int(np.shape(thrust)[0])
+    if not (math.isfinite(t_final) and math.isfinite(dt) and t_final > 0 and dt > 0):
+        return 0
+    return round(t_final / dt)
+
+
+def _stream(
+    model: Any, thrust: Any, steps: int, fh: IO[str] | None, run_args: dict[str, Any]
+) -> tuple[Any, Any]:
+    """Simulate in pieces of :data:`CHUNK_STEPS`, each appended to ``fh`` (when given).
+
+    The file's bytes are those of :meth:`~uv_casadi.simulation.results.Trajectory.to_csv`
+    of the whole run: the header, then every piece's rows in ``%.17g``.
+
+    Returns
+    -------
+    last : Trajectory
+        The last piece: its last row is the run's final state, its ``meta``
+        the run's (``steps`` the run's steps).
+    drawn : Trajectory
+        Every k-th row of the run from t = 0, and its last: at most
+        :data:`PLOT_ROWS` + 1 rows, for ``--plot``.
+    """
+    from ..simulation.results import Trajectory
+    from ..simulation.runner import simulate_chunks
+
+    every = max(1, math.ceil(steps / PLOT_ROWS))
+    kept: list[np.ndarray] = []
+    row = 0  # the run's index of the piece's first row
+    last = None
+    for piece in simulate_chunks(model, thrust, chunk_steps=CHUNK_STEPS, **run_args):
+        data = piece.to_array()
+        if fh is not None:
+            if row == 0:
+                fh.write(",".join(piece.names) + "\n")
+            np.savetxt(fh, data, delimiter=",", fmt="%.17g")
+        kept.append(data[(-row) % every :: every].copy())  # not a view: the piece goes
+        row += len(piece)
+        last = piece
+    assert last is not None  # more than STREAM_STEPS steps: at least one piece
+    if (row - 1) % every:  # the stride missed the last row
+        kept.append(data[-1:])
+    rows = np.concatenate(kept)
+    n_thr = last.thrust.shape[1]
+    extra = {name: rows[:, 13 + n_thr + j] for j, name in enumerate(last.extra)}
+    drawn = Trajectory(
+        t=rows[:, 0], state=rows[:, 1:13], thrust=rows[:, 13 : 13 + n_thr], extra=extra
+    )
+    return last, drawn
 
 
 IN_RADIANS = frozenset({"x0"})

@@ -8,13 +8,18 @@ under them.
 from __future__ import annotations
 
 import errno
+import json
 import os
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
 
+import uv_casadi.simulation.runner
 from uv_casadi import Trajectory
+from uv_casadi.cli import simulate as simulate_command
 from uv_casadi.cli.common import PLOT_SUFFIXES
 from uv_casadi.errors import InputError
 from uv_casadi.plotting import save_figure
@@ -227,3 +232,121 @@ def test_save_figure_writes_the_format_of_the_suffix(tmp_path: Path) -> None:
             save_figure(fig, tmp_path / bad)
     assert listing(tmp_path) == ["f.Png", "f.pdf", "f.svg"]
     assert PLOT_SUFFIXES == (".png", ".pdf", ".svg")  # the command line's, the same
+
+
+# -- a long run streams to --out -----------------------------------------------------
+
+
+@pytest.fixture
+def small_stream(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """Runs of more than 50 steps stream in pieces of 30; the figure gets 7 rows or 8.
+
+    Returns the list of the pieces' lengths, as simulate_chunks yields them.
+    """
+    monkeypatch.setattr(simulate_command, "STREAM_STEPS", 50)
+    monkeypatch.setattr(simulate_command, "CHUNK_STEPS", 30)
+    monkeypatch.setattr(simulate_command, "PLOT_ROWS", 7)
+    pieces: list[int] = []
+    chunks = uv_casadi.simulation.runner.simulate_chunks
+
+    def counted(*args: object, **kwargs: object) -> object:
+        for piece in chunks(*args, **kwargs):  # type: ignore[arg-type]
+            pieces.append(len(piece))
+            yield piece
+
+    monkeypatch.setattr(uv_casadi.simulation.runner, "simulate_chunks", counted)
+    return pieces
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--thrust", "14,21,33,22", "--x0", "0,0,0,10,0,30,0,0,0,0,0,0"],
+        ["--thrust", "40,40,-40,40", "--model", "full", "--params", "{lag}"],  # + 4 columns
+        ["--thrust-file", "{profile}", "--dt", "0.01"],
+    ],
+)
+def test_a_long_run_streams_the_same_bytes(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, small_stream: list[int], argv: list[str]
+) -> None:
+    lag = tmp_path / "lag.toml"
+    lag.write_text("[thrusters]\ntime_constant = 0.5\nthrust_max = 30\n")
+    profile = tmp_path / "profile.csv"
+    profile.write_text("t,f1,f2,f3,f4\n0,1,2,3,4\n0.3,-5,6,7,8\n1,0,0,0,0\n")
+    argv = [a.format(lag=lag, profile=profile) for a in argv]
+    if "--thrust-file" not in argv:
+        argv += ["--t-final", "1"]
+    whole, streamed = tmp_path / "whole.csv", tmp_path / "streamed.csv"
+    with pytest.MonkeyPatch.context() as m:  # the whole run in memory
+        m.setattr(simulate_command, "STREAM_STEPS", 10**9)
+        ran = run(capsys, "simulate", *argv, "--out", str(whole), "--json")
+    assert ran.code == 0, ran.err
+    assert ran.json()["streamed"] is False and small_stream == []
+    expected = ran.json()
+    ran = run(capsys, "simulate", *argv, "--out", str(streamed), "--json")
+    assert ran.code == 0, ran.err
+    report = ran.json()
+    assert report["streamed"] is True and report["steps"] == 100
+    assert small_stream == [31, 30, 30, 10]  # 101 rows, in pieces of 30 steps
+    assert streamed.read_bytes() == whole.read_bytes()  # to the byte
+    assert report["final_state"] == expected["final_state"]
+    assert report["t_final"] == expected["t_final"] == 1.0
+    assert report["files"] == [str(streamed)]
+    side = json.loads((tmp_path / "streamed.csv.json").read_text())
+    assert side["file"] == "streamed.csv" and side["integrator"]["steps"] == 100
+    assert side["integrator"]["chunk_steps"] == 30
+    assert not [n for n in listing(tmp_path) if n.startswith(".")]  # no temporary file left
+
+
+def test_a_streamed_plot_draws_every_kth_row_and_the_last(
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    small_stream: list[int],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    drawn: list[Trajectory] = []
+
+    def plot(self: Trajectory, path: str, *, title: str) -> None:
+        drawn.append(self)
+        Path(path).write_bytes(b"\x89PNG stand-in")
+
+    monkeypatch.setattr(Trajectory, "plot", plot)
+    png = tmp_path / "run.png"
+    ran = run(capsys, *QUICK[:3], "--t-final", "1", "--plot", str(png), "--json")
+    assert ran.code == 0, ran.err
+    assert ran.json()["streamed"] is True and ran.json()["files"] == [str(png)]
+    (traj,) = drawn
+    # 100 steps, at most 7 rows: every 15th (0, 15, ..., 90) and the last (100)
+    assert [round(t / 0.01) for t in traj.t] == [0, 15, 30, 45, 60, 75, 90, 100]
+    ref = uv_casadi.simulate(uv_casadi.build_model(terms="restoring"), [1, 2, 3, 4], 1.0)
+    assert (traj.state == ref.state[[0, 15, 30, 45, 60, 75, 90, 100]]).all()
+    assert listing(tmp_path) == ["run.png", "run.png.json"]
+
+
+def test_a_streamed_run_that_fails_writes_nothing(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, small_stream: list[int]
+) -> None:
+    ran = run(capsys, "simulate", "--thrust", "1e308,1e308,1e308,1e308", "--t-final", "1",
+              "--out", str(tmp_path / "a.csv"), "--json")  # fmt: skip
+    assert ran.code == 1 and ran.json()["status"] == "numerical_failure"
+    assert listing(tmp_path) == []  # neither the CSV nor its temporary file
+
+
+def test_a_long_run_needs_constant_memory(tmp_path: Path) -> None:
+    """2e6 steps of the ideal model: about 0.5 GB of arrays at once; streamed, one piece."""
+    code = (
+        "import resource, sys\n"
+        "from uv_casadi.cli import main\n"
+        "code = main(['simulate', '--thrust', '1,1,1,1', '--model', 'ideal',\n"
+        "             '--t-final', '20000', '--json'])\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n"
+        "sys.exit(code)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, check=False
+    )
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout)
+    assert report["streamed"] is True and report["steps"] == 2_000_000
+    peak_mb = int(done.stderr.split()[-1]) / 1024  # ru_maxrss is in kB on Linux
+    assert peak_mb < 300, f"peak {peak_mb:.0f} MB"  # in memory: about 700 MB
