@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from .batch import BatchResult, simulate_batch
 from .integrators import (
     EULER,
     METHODS,
@@ -25,6 +26,7 @@ __all__ = [
     "RK4",
     "ROLLOUTS",
     "STATE_NAMES",
+    "BatchResult",
     "ButcherTableau",
     "Rollout",
     "RolloutResult",
@@ -33,6 +35,7 @@ __all__ = [
     "make_step",
     "read_thrust_file",
     "simulate",
+    "simulate_batch",
     "simulate_chunks",
     "steps_for",
     "wrap_angle",

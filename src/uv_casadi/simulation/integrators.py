@@ -358,10 +358,30 @@ class Rollout:
             A current (NED, m/s) held over each step, in place of the
             constant one of ``p`` (the ``current`` term must be on to feel it).
         """
+        return self._run(state0, thrust, dt, self.numbers(p), current, own=p is None)
+
+    def run_numbers(
+        self, state0: np.ndarray, thrust: np.ndarray, dt: float, numbers: np.ndarray
+    ) -> RolloutResult:
+        """:meth:`run` on derived numbers already computed (``parametric.derive_numbers(p)``).
+
+        The batch runner derives every case's numbers in one call; nothing is
+        checked here (the caller checked ``p``).
+        """
+        return self._run(state0, thrust, dt, np.asarray(numbers, dtype=float), None, own=False)
+
+    def _run(
+        self,
+        state0: np.ndarray,
+        thrust: np.ndarray,
+        dt: float,
+        numbers: np.ndarray,
+        current: np.ndarray | None,
+        own: bool,
+    ) -> RolloutResult:
         x0 = np.ascontiguousarray(state0, dtype=float).reshape(-1)
         f = np.ascontiguousarray(thrust, dtype=float)
         n = f.shape[0]
-        numbers = self.numbers(p)
         if self._kernel is not None:
             states, outs, n_done = self._kernel(x0, f, float(dt), numbers, current)
         else:
@@ -369,7 +389,7 @@ class Rollout:
             outs = np.empty((n + 1, 12))
             states[0] = x0
             outs[0] = self.model.euler_state(x0)
-            if n > 0 and p is None and current is None:
+            if n > 0 and own and current is None:
                 xs, ys = self._mapaccum(n, True)(x0, f.T, float(dt))
             elif n > 0:
                 per_step = np.tile(numbers[:, None], (1, n))

@@ -1,0 +1,328 @@
+"""Many cases in one call: :func:`simulate_batch` -> :class:`BatchResult`.
+
+Every case of a batch shares the model's structure (terms, kinematics,
+thruster count, lag, saturation, CG at the origin or not, strip points) and
+may differ in everything else: its vehicle's numbers (``params``: a list of
+:class:`~uv_casadi.model.VehicleParams` or rows of parameter vectors ``p``),
+its initial state and its thrust.  One compiled rollout runs them all, on
+every core (the C loop releases Python's lock, so threads run in parallel).
+A case that fails (a non-finite state, the Euler singularity) is marked with
+its time and reason; the others go on.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..model.kinematics import EULER_COS_THETA_MIN
+from ..model.params import VehicleParams
+from ..model.vehicle import EULER_STATE_NAMES, VehicleModel
+from ..validation import check_instance, check_integer, check_memory, check_number, check_vector
+from .integrators import ButcherTableau, make_rollout
+from .results import Trajectory, thrust_names, wrap_angle
+from .runner import steps_for
+
+__all__ = ["BatchResult", "simulate_batch"]
+
+STATUS_OK = "ok"
+STATUS_NONFINITE = "nonfinite"
+STATUS_SINGULAR = "euler_singularity"
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """The cases of a batch on one time grid, with named axes (case, time, state).
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (N + 1,)
+        The grid (s).
+    state : numpy.ndarray, shape (B, N + 1, 12)
+        [eta; nu] of each case (m, rad, m/s, rad/s), angles wrapped to
+        (-pi, pi]; NaN after a case's failure.
+    thrust : numpy.ndarray, shape (B, N + 1, n_thrusters)
+        Commanded thrust (N), zero-order hold, the last row repeating the last.
+    p : numpy.ndarray, shape (B, P)
+        Each case's parameter vector (:func:`uv_casadi.model.parameter_layout`).
+    status : tuple of str
+        ``"ok"``, ``"nonfinite"`` or ``"euler_singularity"`` per case.
+    failure_time : numpy.ndarray, shape (B,)
+        Time (s) of a case's first rejected state; NaN for the cases that ran through.
+    reason : tuple of str
+        Why a case failed, in words ("" for the others).
+    meta : dict
+        Model, integrator, batch size.
+    """
+
+    t: np.ndarray
+    state: np.ndarray
+    thrust: np.ndarray
+    p: np.ndarray
+    status: tuple[str, ...]
+    failure_time: np.ndarray
+    reason: tuple[str, ...]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.state.shape[0])
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Which cases ran through, shape (B,)."""
+        return np.array([s == STATUS_OK for s in self.status])
+
+    def case(self, i: int) -> Trajectory:
+        """Case ``i`` as a :class:`Trajectory` (up to its failure, if it failed)."""
+        i = check_integer("i", i, minimum=-len(self), maximum=len(self) - 1) % len(self)
+        rows = np.isfinite(self.state[i]).all(axis=1)
+        keep = int(np.argmin(rows)) if not rows.all() else rows.size
+        return Trajectory(
+            t=self.t[:keep], state=self.state[i, :keep], thrust=self.thrust[i, :keep],
+            meta={**self.meta, "case": i, "status": self.status[i]},
+        )  # fmt: skip
+
+    def summary(self) -> Any:
+        """One row per case: status, reason, failure time, final pose and speeds.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``status, reason, failure_time, x, y, z, phi, theta, psi,
+            u, v, w, p, q, r`` (the final state; NaN for a failed case),
+            ``speed`` (m/s) and ``max_abs_pitch`` (rad).  Needs pandas (the
+            ``cluster`` or ``test`` extra).
+        """
+        try:
+            import pandas as pd
+        except ImportError as exc:  # pragma: no cover - pandas is in the test extra
+            raise ImportError(
+                "BatchResult.summary() needs pandas: pip install 'uv_casadi[cluster]'"
+            ) from exc
+        final = self.state[:, -1, :]
+        data: dict[str, Any] = {
+            "status": list(self.status), "reason": list(self.reason),
+            "failure_time": self.failure_time,
+        }  # fmt: skip
+        for j, name in enumerate(EULER_STATE_NAMES):
+            data[name] = final[:, j]
+        data["speed"] = np.linalg.norm(final[:, 6:9], axis=1)
+        with np.errstate(invalid="ignore"):
+            data["max_abs_pitch"] = np.nanmax(np.abs(self.state[:, :, 4]), axis=1)
+        return pd.DataFrame(data)
+
+    def to_xarray(self) -> Any:
+        """The batch as an ``xarray.Dataset`` with dims (case, time) and one variable per
+        state and thrust channel.  Needs xarray (the ``cluster`` or ``test`` extra)."""
+        try:
+            import xarray as xr
+        except ImportError as exc:  # pragma: no cover - xarray is in the test extra
+            raise ImportError(
+                "BatchResult.to_xarray() needs xarray: pip install 'uv_casadi[cluster]'"
+            ) from exc
+        coords = {"case": np.arange(len(self)), "time": self.t}
+        data: dict[str, tuple[tuple[str, ...], np.ndarray]] = {
+            name: (("case", "time"), self.state[:, :, j])
+            for j, name in enumerate(EULER_STATE_NAMES)
+        }
+        for j, name in enumerate(thrust_names(self.thrust.shape[2])):
+            data[name] = (("case", "time"), self.thrust[:, :, j])
+        data["status"] = (("case",), np.array(self.status))
+        data["failure_time"] = (("case",), self.failure_time)
+        return xr.Dataset(data, coords=coords, attrs={"model": str(self.meta.get("model"))})
+
+
+def simulate_batch(
+    model: VehicleModel,
+    thrust: Any,
+    x0: Any = None,
+    params: Any = None,
+    t_final: float | None = None,
+    dt: float = 0.01,
+    *,
+    method: str | ButcherTableau = "rk4",
+    compiled: bool | None = None,
+    workers: int | None = None,
+) -> BatchResult:
+    """Simulate many cases of one model structure at once.
+
+    Parameters
+    ----------
+    model : VehicleModel
+        Gives the structure, and the vehicle of every case unless ``params``.
+    thrust : array (n_thrusters,), (B, n_thrusters) or (B, N, n_thrusters)
+        One constant thrust for all, a constant per case, or a profile per case
+        (row k held over step k) (N).
+    x0 : array (12,) or (B, 12), optional
+        Initial [eta; nu] (m, rad, m/s, rad/s); default at rest at the origin.
+    params : sequence of VehicleParams, or array (B, P), optional
+        Each case's vehicle, of the model's structure; default the model's.
+    t_final : float, optional
+        Duration (s), a whole number of steps; default 20 s, or N dt for profiles.
+    dt : float, optional
+        Step (s), default 0.01.
+    method, compiled
+        As :func:`~uv_casadi.simulation.simulate`.
+    workers : int, optional
+        Threads running cases (default: the machine's cores).
+
+    Returns
+    -------
+    BatchResult
+        Each case equal to its own :func:`~uv_casadi.simulation.simulate`.
+
+    Raises
+    ------
+    InputError
+        On a bad argument, sizes that do not broadcast, a vehicle of another
+        structure, or a batch too big for memory.
+    """
+    check_instance("model", model, VehicleModel, "from build_model()")
+    if compiled is not None and not isinstance(compiled, bool):
+        raise InputError("compiled", f"must be True, False or None, got {compiled!r}")
+    dt = check_number("dt", dt, unit="s", positive=True)
+    n_thr = model.n_thrusters
+    layout = model.parametric.layout
+
+    # the batch's vehicles
+    if params is None:
+        p_rows = model.p[None, :]
+    elif isinstance(params, VehicleParams):
+        p_rows = params.to_vector()[None, :]
+    elif isinstance(params, (list, tuple)) and params and isinstance(params[0], VehicleParams):
+        for i, v in enumerate(params):
+            check_instance(f"params[{i}]", v, VehicleParams)
+        p_rows = np.array([v.to_vector() for v in params])
+    else:
+        p_rows = np.asarray(params, dtype=float)
+        if p_rows.ndim != 2 or p_rows.shape[1] != layout.size:
+            raise InputError(
+                "params",
+                f"must be VehicleParams or parameter vectors of shape (B, {layout.size}), "
+                f"got shape {p_rows.shape}",
+            )
+    # thrust: constant, constant per case, profile per case
+    try:
+        f = np.asarray(thrust, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("thrust", f"must be numbers (N), got {thrust!r}") from None
+    if f.ndim not in (1, 2, 3) or f.shape[-1] != n_thr or f.size == 0:
+        raise InputError(
+            "thrust",
+            f"must have shape ({n_thr},), (B, {n_thr}) or (B, N, {n_thr}), got {f.shape}",
+        )
+    if not np.all(np.isfinite(f)):
+        raise InputError("thrust", "must be finite, got a NaN or infinite value")
+    if f.ndim == 3:
+        n = f.shape[1]
+        if t_final is not None and steps_for(check_number("t_final", t_final, unit="s"), dt) != n:
+            raise InputError("t_final", f"= {t_final:g} s does not match the profiles' {n} steps")
+    else:
+        t_final = 20.0 if t_final is None else check_number(
+            "t_final", t_final, unit="s", positive=True
+        )  # fmt: skip
+        n = steps_for(t_final, dt)
+    x0_rows = np.zeros((1, 12)) if x0 is None else np.asarray(x0, dtype=float)
+    if x0_rows.ndim == 1:
+        x0_rows = check_vector("x0", x0_rows, 12)[None, :]
+    if x0_rows.ndim != 2 or x0_rows.shape[1] != 12 or not np.all(np.isfinite(x0_rows)):
+        raise InputError("x0", f"must be 12 finite numbers or a (B, 12) array, got {x0_rows.shape}")
+    sizes = {
+        "params": p_rows.shape[0],
+        "x0": x0_rows.shape[0],
+        "thrust": f.shape[0] if f.ndim >= 2 else 1,
+    }
+    batch = max(sizes.values())
+    for name, size in sizes.items():
+        if size not in (1, batch):
+            raise InputError(
+                name, f"has {size} cases where the others have {batch}: sizes must be 1 or B"
+            )
+    workers = (
+        os.cpu_count() or 1 if workers is None else check_integer("workers", workers, minimum=1)
+    )
+    check_memory(
+        "thrust" if f.ndim == 3 else "t_final",
+        8.0 * batch * (n + 1) * (12 + n_thr) + 8.0 * workers * (n + 1) * (model.n_states + 12),
+        f"{batch} cases of {n} steps",
+    )
+    for i in range(p_rows.shape[0]):
+        model.parametric.check(p_rows[i], f"params[{i}]" if p_rows.shape[0] > 1 else "params")
+
+    rollout = make_rollout(model, method, compiled)
+    numbers = np.asarray(
+        model.parametric.derive_numbers.map(p_rows.shape[0])(p_rows.T), dtype=float
+    ).T.reshape(p_rows.shape[0], -1)
+    state_out = np.full((batch, n + 1, 12), np.nan)
+    thrust_out = np.empty((batch, n + 1, n_thr))
+    status = [STATUS_OK] * batch
+    reason = [""] * batch
+    failure_time = np.full(batch, np.nan)
+    euler = model.kinematics == "euler"
+
+    shared = None
+    if f.ndim == 1:  # one constant thrust: one profile array for every case
+        shared = np.empty((n, n_thr))
+        shared[:] = f
+
+    def run(i: int) -> None:
+        if shared is not None:
+            rows = shared
+        elif f.ndim == 3:
+            rows = f[i if f.shape[0] > 1 else 0]
+        else:
+            const = f if f.ndim == 1 else f[i if f.shape[0] > 1 else 0]
+            rows = np.empty((n, n_thr))
+            rows[:] = const
+        e0 = x0_rows[i if x0_rows.shape[0] > 1 else 0]
+        k_p = i if p_rows.shape[0] > 1 else 0
+        thrust_out[i, :n] = rows
+        thrust_out[i, n] = rows[-1]
+        if euler and abs(math.cos(e0[4])) < EULER_COS_THETA_MIN:
+            status[i], reason[i], failure_time[i] = STATUS_SINGULAR, "x0 at theta = +-90 deg", 0.0
+            return
+        res = rollout.run_numbers(model.model_state(e0), rows, dt, numbers[k_p])
+        states, outs, n_done = res.states, res.euler_states, res.n_done
+        done = n_done
+        if euler:
+            c = np.cos(states[: n_done + 1, 4])
+            near = np.abs(c) < EULER_COS_THETA_MIN
+            near[1:] |= np.sign(c[1:]) != np.sign(c[:-1])
+            bad = np.nonzero(near)[0]
+            if bad.size:
+                k = int(bad[0])
+                done = k - 1
+                status[i], failure_time[i] = STATUS_SINGULAR, k * dt
+                reason[i] = f"Euler kinematics singular: |theta| near 90 deg at t = {k * dt:.4g} s"
+        if status[i] == STATUS_OK and n_done < n:
+            status[i], failure_time[i] = STATUS_NONFINITE, (n_done + 1) * dt
+            reason[i] = f"the state became non-finite at t = {(n_done + 1) * dt:.4g} s"
+        keep = max(done, 0) + 1
+        out = outs[:keep].copy()
+        out[:, 3:6] = wrap_angle(out[:, 3:6])
+        state_out[i, :keep] = out
+
+    if workers == 1 or batch == 1 or not rollout.is_compiled:  # the interpreter: one at a time
+        for i in range(batch):
+            run(i)
+    else:
+        with ThreadPoolExecutor(max_workers=min(workers, batch)) as pool:
+            list(pool.map(run, range(batch)))
+    if p_rows.shape[0] == 1 and batch > 1:
+        p_rows = np.repeat(p_rows, batch, axis=0)
+    meta = {
+        "model": model.describe(),
+        "integrator": {"method": rollout.tableau.name, "dt": dt, "steps": n,
+                       "compiled": rollout.is_compiled},
+        "batch": batch,
+    }  # fmt: skip
+    return BatchResult(
+        t=np.arange(n + 1) * dt, state=state_out, thrust=thrust_out, p=p_rows,
+        status=tuple(status), failure_time=failure_time, reason=tuple(reason), meta=meta,
+    )  # fmt: skip
