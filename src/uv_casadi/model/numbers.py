@@ -48,6 +48,10 @@ class ModelStructure:
     saturation : bool
         Some thrust bound is finite: the delivered thrust is clipped (without
         one the right-hand side has no clip at all, and no kink).
+    axial_thrusters : bool
+        Every thruster pushes along the body x axis (as the paper's): the thrust
+        matrix has no sway, heave or roll row, which the right-hand side then
+        does not compute.
     """
 
     terms: tuple[str, ...]
@@ -57,6 +61,7 @@ class ModelStructure:
     strip_points: int
     cg_at_origin: bool
     saturation: bool = False
+    axial_thrusters: bool = False
 
 
 class VehicleNumbers:
@@ -103,9 +108,21 @@ def _rigid_body_mass(n: VehicleNumbers, cg_at_origin: bool) -> Any:
     return ca.vertcat(top, bottom)
 
 
-def _thrust_matrix(n: VehicleNumbers) -> Any:
-    """T (6 x n_thrusters), eqs. 14-15: column i = [e_i; r_i x e_i]."""
+def _thrust_matrix(n: VehicleNumbers, axial: bool) -> Any:
+    """T (6 x n_thrusters), eqs. 14-15: column i = [e_i; r_i x e_i].
+
+    With axial thrusters (e_i = (e_x, 0, 0)) the column is [e_x, 0, 0, 0, z_i e_x,
+    -y_i e_x], its zeros structural.
+    """
     pos, dirs = n.matrix("thrusters.positions"), n.matrix("thrusters.directions")
+    if axial:
+        t = ca.SX(6, n.n_thrusters)
+        for i in range(n.n_thrusters):
+            ex = dirs[i, 0]
+            t[0, i] = ex
+            t[4, i] = pos[i, 2] * ex - pos[i, 0] * 0.0
+            t[5, i] = pos[i, 0] * 0.0 - pos[i, 1] * ex
+        return t
     cols = []
     for i in range(n.n_thrusters):
         r, e = pos[i, :].T, dirs[i, :].T
@@ -127,7 +144,7 @@ def derive(p: Any, structure: ModelStructure) -> dict[str, Any]:
         out["mass_inv"] = ca.diag(1.0 / ca.diag(mass))
     else:
         out["mass_inv"] = ca.inv(mass)
-    out["thrust_matrix"] = _thrust_matrix(n)
+    out["thrust_matrix"] = _thrust_matrix(n, structure.axial_thrusters)
     weight, buoyancy = n.weight, n["hydrostatics.buoyancy"]
     out["weight"] = weight
     out["buoyancy"] = buoyancy

@@ -235,6 +235,7 @@ def structure_of(params: VehicleParams, terms: Sequence[str], kinematics: str) -
         strip_points=params.strip_points,
         cg_at_origin=all(v == 0.0 for v in params.r_g),
         saturation=bool(np.any(np.isfinite(np.concatenate(params.thrust_bounds)))),
+        axial_thrusters=all(e[1] == 0.0 and e[2] == 0.0 for e in params.thruster_layout.directions),
     )
 
 
@@ -419,6 +420,14 @@ class ParametricModel:
                 "has a finite thrust bound, but this model was built without saturation: "
                 "build the model of VehicleParams.from_vector(p)",
             )
+        if s.axial_thrusters:
+            dirs = arr[self.layout.entry("thrusters.directions").slice].reshape(-1, 3)
+            if np.any(dirs[:, 1:] != 0):
+                raise InputError(
+                    name,
+                    "has a thruster direction off the body x axis, but this model was built "
+                    "with axial thrusters: build the model of VehicleParams.from_vector(p)",
+                )
         tau = float(arr[self.layout.entry("thrusters.time_constant").slice][0])
         if (tau > 0) != s.lag:
             raise InputError(

@@ -238,3 +238,24 @@ def test_parametric_step_is_named() -> None:
         rtol=AGREE, atol=AGREE_ABS,
     )  # fmt: skip
     assert bound.name_in() == ["state", "thrust", "dt"]
+
+
+def test_thrusters_off_the_axis_are_another_structure() -> None:
+    """The paper's thrusters push along x: T has no sway, heave or roll row, structurally."""
+    paper = build_model(VehicleParams(), terms="restoring")
+    assert paper.structure.axial_thrusters
+    from uv_casadi.model import ThrusterLayout
+
+    tilted = VehicleParams(thrusters=ThrusterLayout(
+        positions=VehicleParams().thruster_layout.positions,
+        directions=((1.0, 0.1, 0.0), (1.0, -0.1, 0.0), (1.0, 0.0, 0.1), (1.0, 0.0, -0.1)),
+    ))  # fmt: skip
+    other = build_model(tilted, terms="restoring")
+    assert not other.structure.axial_thrusters
+    np.testing.assert_allclose(
+        other.thrust_matrix, tilted.thrust_matrix(), rtol=AGREE, atol=AGREE_ABS
+    )
+    np.testing.assert_allclose(paper.thrust_matrix, VehicleParams().thrust_matrix(), rtol=AGREE,
+                               atol=AGREE_ABS)  # fmt: skip
+    with pytest.raises(InputError, match="off the body x axis"):
+        paper.parametric.check(tilted.to_vector())
