@@ -57,6 +57,9 @@ class FunctionKernel:
     """
 
     def __init__(self, function: ca.Function, compiled: bool | None = None) -> None:
+        for i in range(function.n_out()):
+            if not function.sparsity_out(i).is_dense():
+                raise ValueError(f"{function.name()}: output {i} must be dense (ca.densify it)")
         self.function = function
         self._shapes_out = [
             (function.size1_out(i), function.size2_out(i)) for i in range(function.n_out())
