@@ -279,6 +279,7 @@ def plot_plan(
         save_figure(fig, path)
     return fig
 
+
 def plot_estimate(
     result: ClosedLoopResult,
     path: str | os.PathLike[str] | None = None,
