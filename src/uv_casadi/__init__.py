@@ -9,7 +9,8 @@ autopilot (:mod:`uv_casadi.analysis`) and optimal manoeuvres
 :mod:`uv_casadi.model` (parameters, parameter files, hydrodynamics,
 kinematics, the symbolic model) -> :mod:`uv_casadi.simulation` (integrators,
 compiled code, :func:`simulate`, results) -> :mod:`uv_casadi.analysis` and
-:mod:`uv_casadi.ocp` -> :mod:`uv_casadi.plotting` -> :mod:`uv_casadi.cli`.
+:mod:`uv_casadi.ocp` -> :mod:`uv_casadi.closedloop` (plant, sensors,
+estimator) -> :mod:`uv_casadi.plotting` -> :mod:`uv_casadi.cli`.
 Start with::
 
     from uv_casadi import VehicleParams, build_model, simulate
