@@ -1,14 +1,18 @@
 """Optimal manoeuvres: thrust profiles that take the vehicle to a target pose.
 
 Direct multiple shooting over the model's RK4 step, solved with IPOPT
-(default) or FATROP, re-solvable for new targets and warm-started by a
-Newton corrector.  One job per module, imports one way (top to bottom):
+(default) or FATROP, re-solvable for new targets, new vehicles of the same
+structure and new currents (the vehicle's numbers ``p`` are parameters of
+the NLP, :meth:`Planner.solve`'s ``params=`` and ``current=``), and
+warm-started by a Newton corrector.  One job per module, imports one way
+(top to bottom):
 
 - :mod:`~uv_casadi.ocp.options`: :class:`PlanOptions`, the planner's options, validated once;
 - :mod:`~uv_casadi.ocp.request`: :class:`PlanRequest`, a solve's start state ``x0``,
   target, obstacles and waypoints, checked;
 - :mod:`~uv_casadi.ocp.problem`: :class:`PlanProblem`, the vehicle with the options
-  (the Euler-angle model, the thrust limits: the planner's and the vehicle's);
+  (the Euler-angle model, the thrust limits: the planner's and the vehicle's), and
+  the same for the vehicle of a solve (:meth:`PlanProblem.for_vehicle`);
 - :mod:`~uv_casadi.ocp.result`: :class:`PlanResult` and its public :class:`PlanSolution`;
 - :mod:`~uv_casadi.ocp.transcription`: :class:`Transcription`, the multiple-shooting NLP,
   and its :class:`Layout`;

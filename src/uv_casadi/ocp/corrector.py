@@ -279,6 +279,8 @@ class NewtonCorrector:
         max_active_set_changes: int = 4,
         active_tol: float = 1e-6,
         previous: tuple[np.ndarray, np.ndarray] | None = None,
+        lbx: np.ndarray | None = None,
+        ubx: np.ndarray | None = None,
     ) -> CorrectorResult:
         """Newton's method from ``(w0, lam_g0, lam_x0)`` with the active set they define.
 
@@ -292,7 +294,8 @@ class NewtonCorrector:
         w0, lam_g0, lam_x0 : ndarray
             A previous solution and its multipliers (or a shifted guess).
         params : ndarray
-            The NLP's parameter vector for the new problem.
+            The NLP's parameter vector for the new problem (a new vehicle's
+            numbers among them: the KKT system takes them as inputs).
         tol : float
             On the stationarity and constraint residuals (inf-norm).
         max_iter : int
@@ -306,12 +309,17 @@ class NewtonCorrector:
             leave small multipliers on constraints close to their bounds).
         previous : (w, g), optional
             The previous solution and its constraint values.
+        lbx, ubx : ndarray, shape (n_w,), optional
+            The variable bounds of this solve (a new vehicle's thrust bounds);
+            by default those given at construction.
         """
         w, lam = self._w, self._lam
         w[:] = w0
         lam[:] = lam_g0
         self._p[:] = params
-        lbg, ubg, lbx, ubx = self.lbg, self.ubg, self.lbx, self.ubx
+        lbg, ubg = self.lbg, self.ubg
+        lbx = self.lbx if lbx is None else lbx
+        ubx = self.ubx if ubx is None else ubx
         # the active set, as +1 (upper bound), -1 (lower bound) or 0 (inactive):
         # equalities, then the inequalities and bounds with a multiplier
         eq_g, eq_x = lbg == ubg, lbx == ubx
@@ -328,7 +336,9 @@ class NewtonCorrector:
         lam_x = np.zeros(self.n_w)
         cost = np.zeros(1)
         for _ in range(max_active_set_changes + 1):
-            converged, steps, reason = self._newton(side_g, side_x, tol, max_iter - iterations)
+            converged, steps, reason = self._newton(
+                side_g, side_x, tol, max_iter - iterations, (lbx, ubx)
+            )
             iterations += steps
             cost, g, grad, _ = self._grad()
             lam_x = np.where(side_x != 0, -grad, 0.0)
@@ -364,14 +374,19 @@ class NewtonCorrector:
         )
 
     def _newton(
-        self, side_g: np.ndarray, side_x: np.ndarray, tol: float, max_iter: int
+        self,
+        side_g: np.ndarray,
+        side_x: np.ndarray,
+        tol: float,
+        max_iter: int,
+        bounds: tuple[np.ndarray, np.ndarray],
     ) -> tuple[bool, int, str]:
         """Newton steps with a fixed active set: (converged, steps taken, why not)."""
         w, lam = self._w, self._lam
         n_w = self.n_w
         act_g, act_x = side_g != 0, side_x != 0
         b_g = np.where(side_g > 0, self.ubg, self.lbg)
-        b_x = np.where(side_x > 0, self.ubx, self.lbx)
+        b_x = np.where(side_x > 0, bounds[1], bounds[0])
         lam[~act_g] = 0.0
         w[act_x] = b_x[act_x]
         # rows replaced by a trivial equation: an inactive constraint (its

@@ -5,6 +5,9 @@ where a quick bound shows that no plan exists: one-way thrust without drag,
 a target beyond the reach of the thrust limits (the planner's and the
 vehicle's, intersected), a start, target or waypoint outside the depth
 window or inside an obstacle, a pitch beyond the transcription's range.
+Each uses the numbers of the solve's vehicle (the problem of
+:meth:`~uv_casadi.ocp.problem.PlanProblem.for_vehicle`): its mass, thrust
+bounds, weight and buoyancy, hull radius.
 The checks are sufficient for infeasibility, not necessary: a request they
 pass may still have no plan, which the solver then reports.
 
@@ -31,10 +34,11 @@ def reach(problem: PlanProblem, t_max: float) -> float:
 
     Bang-bang surge with every thruster at its largest thrust either way
     and no drag: ``F / m * T^2 / 4`` with ``F`` the total thrust (N) and
-    ``m`` the rigid-body mass (kg).  Drag and turning only shorten it.
+    ``m`` the rigid-body mass (kg), both of the problem's vehicle.  Drag and
+    turning only shorten it.
     """
     f_total = float(np.sum(np.maximum(np.abs(problem.thrust_min), np.abs(problem.thrust_max))))
-    return f_total / problem.model.params.mass * t_max**2 / 4
+    return f_total / problem.params.mass * t_max**2 / 4
 
 
 def check_request(problem: PlanProblem, request: PlanRequest) -> None:
@@ -52,7 +56,7 @@ def check_request(problem: PlanProblem, request: PlanRequest) -> None:
     """
     opts = problem.options
     model = problem.euler_model
-    p = model.params
+    p = problem.params
     terms = set(model.terms)
     start, target = request.x0, request.target
     f_min = problem.thrust_min
@@ -125,14 +129,14 @@ def one_way_reason(problem: PlanProblem) -> str:
     if np.any(problem.thrust_min < 0):
         return ""
     opts = problem.options
-    model = problem.euler_model
-    p = model.params
+    model = problem.model
+    p = problem.params
     text = (
         "; with one-way thrust every moment to pitch or turn comes with forward thrust, "
         "and nothing but drag slows the vehicle down"
     )
     if "damping" in model.terms and p.cd_axial > 0:
-        inertia = model.mass_matrix[0, 0]
+        inertia = float(model.parametric.mass_matrix(problem.p)[0, 0])  # m + added mass
         drag = p.axial_drag_coefficient
         v_end = opts.end_speed_tolerance + abs(float(opts.end_velocity[0]))
         if 0 < v_end < 1:

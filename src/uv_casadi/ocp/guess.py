@@ -160,7 +160,12 @@ def detour(pos: np.ndarray, d: np.ndarray, obstacles: np.ndarray | None, hull: f
 
 
 def shifted_guess(
-    layout: Layout, previous: PlanSolution, x0: np.ndarray, target: np.ndarray
+    layout: Layout,
+    previous: PlanSolution,
+    x0: np.ndarray,
+    target: np.ndarray,
+    thrust_min: np.ndarray | None = None,
+    thrust_max: np.ndarray | None = None,
 ) -> np.ndarray:
     """A previous solution, its states moved smoothly to a new start and target.
 
@@ -173,14 +178,20 @@ def shifted_guess(
         The new start state.
     target : numpy.ndarray, shape (6,)
         The new target pose.
+    thrust_min, thrust_max : numpy.ndarray, shape (n_thrusters,), optional
+        The new solve's thrust bounds (N), when they may differ from the
+        previous one's (another vehicle): the thrusts are clipped into them.
 
     Returns
     -------
     numpy.ndarray, shape (n_w,)
         The previous decision vector with the start offset fading out and
-        the target offset fading in (cubic blend); thrusts and T unchanged.
+        the target offset fading in (cubic blend); thrusts (within the new
+        bounds) and T unchanged.
     """
     X, U, T = layout.unpack(np.array(previous.x))
+    if thrust_min is not None or thrust_max is not None:
+        U = np.clip(U, thrust_min, thrust_max)
     N = layout.intervals
     old_start, old_target = X[0].copy(), previous.target
     s = np.linspace(0.0, 1.0, N + 1)[:, None]

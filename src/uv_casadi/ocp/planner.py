@@ -20,6 +20,15 @@ result) and rockit splits a problem from its transcription:
    (:mod:`~uv_casadi.ocp.corrector`), and returns a
    :class:`~uv_casadi.ocp.result.PlanResult`.
 
+The vehicle's numbers (the vector ``p`` of :meth:`VehicleParams.to_vector`,
+the current among them) are parameters of the NLP, like the start and the
+target: ``solve(..., params=other_vehicle)`` or ``solve(..., current=...)``
+re-solves for another vehicle of the planner's structure, or another
+current, with the same NLP and solver (no build, no compilation), and a
+warm start from a plan of the previous vehicle may be finished by the
+Newton corrector.  The checks, the guess and the thrust bounds are that
+vehicle's.
+
 :func:`plan` keeps the planners it builds in :data:`PLANNERS`.
 """
 
@@ -34,6 +43,7 @@ import numpy as np
 
 from ..caching import BoundedCache
 from ..errors import InfeasibleRequestError, InputError
+from ..model.params import VehicleParams
 from ..model.vehicle import VehicleModel
 from ..simulation.results import Trajectory
 from ..validation import check_instance
@@ -46,6 +56,7 @@ from .request import (
     UNSET,
     PlanRequest,
     obstacle_array,
+    request_size,
     resolve_x0,
     start_state,
     target_pose,
@@ -93,7 +104,8 @@ class Planner:
         one-way thrust.  The vehicle's own limits
         (``VehicleParams.thrust_min``/``thrust_max``, its saturation) apply
         on top: a plan keeps within both (:attr:`thrust_min`,
-        :attr:`thrust_max`).
+        :attr:`thrust_max` for ``model``'s vehicle; a solve for another
+        vehicle, ``solve(..., params=...)``, keeps within that vehicle's).
     rate_max : float or None
         Bound on the thrust rate |df/dt| (N/s) between intervals.
     depth_window : (float, float) or None
@@ -146,6 +158,18 @@ class Planner:
     ------
     InputError
         On an option that is not what was expected, named.
+
+    Notes
+    -----
+    The NLP is one per *structure*: the model's (``model.structure``: its
+    terms, thruster count, centre of gravity at the origin or not, axial
+    thrusters or not, ``strip_points``; no thruster lag) and the options.
+    Every vehicle of that structure is a parameter vector of it, and the
+    thrust bounds are the variables' bounds, set per solve (so a vehicle
+    with or without saturation is the same structure to the planner):
+    ``solve(..., params=...)`` re-solves for one without a build, and with
+    ``compiled=True`` the library is found in the disk cache by the
+    structure alone, for any vehicle and in any process.
     """
 
     def __init__(
@@ -218,7 +242,8 @@ class Planner:
 
     @property
     def model(self) -> VehicleModel:
-        """The vehicle as given (plans re-simulate in its kinematics)."""
+        """The vehicle as given (plans re-simulate in its kinematics; the default vehicle of
+        :meth:`solve`)."""
         return self._problem.model
 
     @property
@@ -228,12 +253,14 @@ class Planner:
 
     @property
     def thrust_min(self) -> np.ndarray:
-        """Lower thrust bound a plan keeps (N), per thruster: the planner's and the vehicle's."""
+        """Lower thrust bound a plan keeps (N), per thruster: the planner's and :attr:`model`'s
+        (another vehicle's: :meth:`vehicle_problem`)."""
         return self._problem.thrust_min
 
     @property
     def thrust_max(self) -> np.ndarray:
-        """Upper thrust bound a plan keeps (N), per thruster: the planner's and the vehicle's."""
+        """Upper thrust bound a plan keeps (N), per thruster: the planner's and :attr:`model`'s
+        (another vehicle's: :meth:`vehicle_problem`)."""
         return self._problem.thrust_max
 
     @property
@@ -349,6 +376,31 @@ class Planner:
         """
         return PlanRequest.create(self.options, target, x0, obstacles, waypoints)
 
+    def vehicle_problem(self, params: Any = None, current: Any = None) -> PlanProblem:
+        """The problem for the vehicle of a solve (see :meth:`PlanProblem.for_vehicle
+        <uv_casadi.ocp.problem.PlanProblem.for_vehicle>`); nothing is built.
+
+        Parameters
+        ----------
+        params, current : optional
+            As for :meth:`solve`.
+
+        Returns
+        -------
+        PlanProblem
+            :attr:`problem` itself for the planner's own vehicle; its
+            ``thrust_min``/``thrust_max`` (N, shape (n_thrusters,)) are the
+            bounds a plan for that vehicle keeps, its ``p`` the numbers the
+            NLP is given.
+
+        Raises
+        ------
+        InputError
+            Naming ``params`` (another structure, a thruster lag, a vector of
+            the wrong size or with NaN, no thrust left) or ``current``.
+        """
+        return self._problem.for_vehicle(params, current)
+
     def check(
         self,
         x0: Any = None,
@@ -356,6 +408,8 @@ class Planner:
         obstacles: Any = (),
         waypoints: Any = (),
         *,
+        params: Any = None,
+        current: Any = None,
         start: Any = UNSET,
     ) -> None:
         """Refuse, with the reason, what the vehicle can never do (before solving).
@@ -370,6 +424,9 @@ class Planner:
             Target pose (m, rad).
         obstacles, waypoints : optional
             As for :meth:`solve`.
+        params, current : optional
+            The vehicle, as for :meth:`solve` (its thrust bounds and mass
+            give the reach).
         start : optional
             Deprecated name of ``x0``.
 
@@ -381,8 +438,9 @@ class Planner:
             With the reason (see :mod:`uv_casadi.ocp.feasibility`).
         """
         x0 = resolve_x0(x0, start)
-        check_request(self._problem, self.request(target, x0, obstacles=obstacles,
-                                                  waypoints=waypoints))  # fmt: skip
+        problem = self.vehicle_problem(params, current)
+        check_request(problem, self.request(target, x0, obstacles=obstacles,
+                                            waypoints=waypoints))  # fmt: skip
 
     @property
     def layout(self) -> Layout:
@@ -395,6 +453,8 @@ class Planner:
         target: Any = None,
         obstacles: Any = None,
         *,
+        params: Any = None,
+        current: Any = None,
         start: Any = UNSET,
     ) -> np.ndarray:
         """The cold solve's starting point (see :func:`uv_casadi.ocp.guess.initial_guess`).
@@ -407,6 +467,8 @@ class Planner:
             Target pose (m, rad).
         obstacles : sequence of (x, y, z, r), optional
             As many as the planner was built for (m), to go around; none by default.
+        params, current : optional
+            The vehicle, as for :meth:`solve` (its thrust bounds and hull radius).
         start : optional
             Deprecated name of ``x0``.
 
@@ -417,17 +479,23 @@ class Planner:
         """
         x = start_state(resolve_x0(x0, start))
         obs = None if obstacles is None else obstacle_array(obstacles, self.options.obstacles)
-        return initial_guess(self._problem, self.layout, x, target_pose(target, x), obs)
+        problem = self.vehicle_problem(params, current)
+        return initial_guess(problem, self.layout, x, target_pose(target, x), obs)
 
-    def shifted_guess(self, previous: PlanResult, request: PlanRequest) -> np.ndarray:
+    def shifted_guess(
+        self, previous: PlanResult, request: PlanRequest, problem: PlanProblem | None = None
+    ) -> np.ndarray:
         """A warm solve's starting point: ``previous``'s solution moved to a new request.
 
         Parameters
         ----------
         previous : PlanResult
-            A plan of this planner's structure.
+            A plan of this planner's structure (for any vehicle of it).
         request : PlanRequest
             The new request (:meth:`request`): its start and target are used.
+        problem : PlanProblem, optional
+            The new solve's vehicle (:meth:`vehicle_problem`), whose thrust
+            bounds the thrusts are clipped into; default the planner's own.
 
         Returns
         -------
@@ -436,7 +504,9 @@ class Planner:
             start and target (see :func:`uv_casadi.ocp.guess.shifted_guess`).
         """
         solution = self._warm_solution(previous)
-        return shifted_guess(self.layout, solution, request.x0, request.target)
+        problem = self._problem if problem is None else problem
+        return shifted_guess(self.layout, solution, request.x0, request.target,
+                             problem.thrust_min, problem.thrust_max)  # fmt: skip
 
     def _warm_solution(self, warm_start: Any) -> PlanSolution:
         check_instance("warm_start", warm_start, PlanResult, "a previous plan")
@@ -461,6 +531,8 @@ class Planner:
         obstacles: Any = (),
         waypoints: Any = (),
         warm_start: PlanResult | None = None,
+        params: VehicleParams | Any = None,
+        current: Any = None,
         check: bool = True,
         start: Any = UNSET,
     ) -> PlanResult:
@@ -481,8 +553,22 @@ class Planner:
             One position per waypoint fraction given at construction (m).
         warm_start : PlanResult, optional
             Start from this plan's solution (and multipliers), moved to the
-            new start and target; with ``warm_newton`` the Newton corrector
-            tries first.
+            new start and target (its thrusts clipped into this solve's
+            bounds); with ``warm_newton`` the Newton corrector tries first,
+            also when the plan was made for another vehicle or current.
+        params : VehicleParams or array of shape (p size,), optional
+            The vehicle to plan for, when it is not :attr:`model`'s: a
+            :class:`~uv_casadi.VehicleParams` or its parameter vector ``p``
+            (:meth:`VehicleParams.to_vector`; names and units in
+            :func:`uv_casadi.model.parameter_layout`), of the planner's
+            structure (see the Notes of :class:`Planner`: any numbers of
+            :attr:`model`'s structure, the thrust bounds finite or not).  It
+            is a parameter of the NLP: nothing is built.  The checks, the
+            guess and the thrust bounds are this vehicle's.
+        current : 3 floats, optional
+            The current, NED [north, east, down] (m/s), in place of the
+            vehicle's ``environment.current`` (needs the ``current`` term);
+            e.g. an estimator's current, step by step.
         check : bool
             Run :meth:`check` first (default).
         start : optional
@@ -491,38 +577,47 @@ class Planner:
         Returns
         -------
         PlanResult
+            Its trajectory's ``meta["params"]`` is the vehicle planned for,
+            and its solution's ``parameters`` end with that vehicle's ``p``.
 
         Raises
         ------
         InputError
-            On malformed arguments.
+            On malformed arguments, named (``params`` of another structure
+            among them).
         InfeasibleRequestError
             When :meth:`check` refuses the request (nothing is built or solved).
         """
         x0 = resolve_x0(x0, start)
         req = self.request(target, x0, obstacles=obstacles, waypoints=waypoints)
+        problem = self.vehicle_problem(params, current)
         if check:
-            check_request(self._problem, req)
+            check_request(problem, req)
         self.build()
         tr, solvers = self.transcription, self.solvers
-        params = req.parameters
+        nlp_params = tr.parameters(req, problem.p)
+        if problem is self._problem:
+            lbx, ubx = tr.lbx, tr.ubx
+        else:  # the thrust bounds of this vehicle: the variables' bounds, per solve
+            lbx, ubx = tr.variable_bounds(problem.thrust_min, problem.thrust_max)
         args: dict[str, Any] = {
-            "p": params, "lbx": tr.lbx, "ubx": tr.ubx, "lbg": tr.lbg, "ubg": tr.ubg,
+            "p": nlp_params, "lbx": lbx, "ubx": ubx, "lbg": tr.lbg, "ubg": tr.ubg,
         }  # fmt: skip
         previous = None if warm_start is None else self._warm_solution(warm_start)
         if previous is not None:
-            args["x0"] = shifted_guess(tr.layout, previous, req.x0, req.target)
+            args["x0"] = shifted_guess(tr.layout, previous, req.x0, req.target,
+                                       problem.thrust_min, problem.thrust_max)  # fmt: skip
             args["lam_x0"] = previous.lam_x
             args["lam_g0"] = previous.lam_g
         else:
-            args["x0"] = initial_guess(self._problem, tr.layout, req.x0, req.target,
-                                       req.obstacles)  # fmt: skip
+            args["x0"] = initial_guess(problem, tr.layout, req.x0, req.target, req.obstacles)
         t0 = time.perf_counter()
         newton: CorrectorResult | None = None
         corrector = solvers.corrector if previous is not None and self.warm_newton else None
         if corrector is not None and previous is not None:
-            newton = corrector.solve(args["x0"], previous.lam_g, previous.lam_x, params,
-                                     previous=(previous.x, previous.g))  # fmt: skip
+            newton = corrector.solve(args["x0"], previous.lam_g, previous.lam_x, nlp_params,
+                                     previous=(previous.x, previous.g), lbx=lbx,
+                                     ubx=ubx)  # fmt: skip
         if newton is not None and newton.success:
             sol: dict[str, Any] = {
                 "x": newton.w, "f": newton.cost, "lam_x": newton.lam_x, "lam_g": newton.lam_g,
@@ -542,8 +637,8 @@ class Planner:
             status = solver_status(self.solver, stats)
         elapsed = time.perf_counter() - t0
         w = np.asarray(sol["x"]).ravel()
-        g = tr.constraints(w, params)
-        viol = tr.max_violation(w, g)
+        g = tr.constraints(w, nlp_params)
+        viol = tr.max_violation(w, g, lbx, ubx)
         success = bool(status in CONVERGED and viol < 1e-6)
         iterations = int(stats.get("iter_count", 0))
         X, U, T = tr.layout.unpack(w)
@@ -555,7 +650,7 @@ class Planner:
             iterations=iterations,
             max_violation=viol,
             newton_reason=None if newton is None else newton.reason,
-            one_way_reason=one_way_reason(self._problem),
+            one_way_reason="" if success else one_way_reason(problem),
         )
         traj = Trajectory(
             t=np.linspace(0.0, T, self.intervals + 1),
@@ -563,8 +658,8 @@ class Planner:
             thrust=np.vstack([U, U[-1:]]),
             meta={
                 "model": self.model.describe(),
-                "params": self.model.params_dict(),
-                "planner": self.describe(),
+                "params": problem.params_dict,
+                "planner": self._describe(problem),
                 "solver": {
                     "method": method,
                     "status": status,
@@ -589,7 +684,7 @@ class Planner:
                 lam_g=np.asarray(sol["lam_g"]).ravel(),
                 lam_x=np.asarray(sol["lam_x"]).ravel(),
                 g=g,
-                parameters=params,
+                parameters=nlp_params,
                 target=req.target,
             ),
         )
@@ -598,23 +693,46 @@ class Planner:
     def resimulation_error(self, result: PlanResult, factor: int = 10) -> tuple[float, float]:
         """End error (m, rad) of the plan's thrusts re-simulated at a ``factor`` finer step.
 
-        Uses the user's model (quaternion kinematics by default) and the compiled
-        rollout (see :func:`uv_casadi.ocp.result.resimulation_error`); a large
-        error means the plan's integration is too coarse for this model (an
-        unstable hull amplifies it): raise ``substeps``.
+        Uses the user's model (quaternion kinematics by default) for the vehicle
+        the plan was made for (the ``p`` at the end of its solution's
+        parameters) and the compiled rollout (see
+        :func:`uv_casadi.ocp.result.resimulation_error`); a large error means
+        the plan's integration is too coarse for this model (an unstable hull
+        amplifies it): raise ``substeps``.
         """
-        return resimulation_error(self.model, result.trajectory, factor)
+        return resimulation_error(self.plan_model(result), result.trajectory, factor)
+
+    def plan_model(self, result: PlanResult) -> VehicleModel:
+        """The vehicle a plan was made for, in :attr:`model`'s terms and kinematics.
+
+        :attr:`model` itself for its own numbers (or a result without a
+        solution); otherwise ``model.with_params`` of the vehicle whose ``p``
+        the plan's NLP parameters end with.
+        """
+        solution = result.solution
+        model = self.model
+        n_request = request_size(self.options)
+        if solution is None or solution.parameters.size != n_request + model.p.size:
+            return model
+        p = solution.parameters[n_request:]
+        if np.array_equal(p, model.p):
+            return model
+        return model.with_params(VehicleParams.from_vector(p, like=model.params))
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready description of the problem structure and options.
 
-        ``thrust_min``/``thrust_max`` are the limits the plans keep (the
-        planner's and the vehicle's), ``warm_newton`` whether the corrector
-        is tried.
+        ``thrust_min``/``thrust_max`` are the limits the plans for
+        :attr:`model` keep (the planner's and the vehicle's; a plan's own
+        are in its ``meta["planner"]``), ``warm_newton`` whether the
+        corrector is tried.
         """
+        return self._describe(self._problem)
+
+    def _describe(self, problem: PlanProblem) -> dict[str, Any]:
         out = self.options.describe()
-        out["thrust_min"] = self.thrust_min.tolist()
-        out["thrust_max"] = self.thrust_max.tolist()
+        out["thrust_min"] = problem.thrust_min.tolist()
+        out["thrust_max"] = problem.thrust_max.tolist()
         out["warm_newton"] = self.warm_newton
         return out
 
@@ -658,6 +776,8 @@ def plan(
     waypoints: Any = (),
     waypoint_times: Sequence[float] = (),
     warm_start: PlanResult | None = None,
+    params: VehicleParams | Any = None,
+    current: Any = None,
     start: Any = UNSET,
     **options: Any,
 ) -> PlanResult:
@@ -666,7 +786,8 @@ def plan(
     The planner for a given model and structure (options, number of
     obstacles and waypoints) is built once and kept in the bounded cache
     :data:`PLANNERS` (the 8 most recently used, :func:`planner_for`), so
-    asking ten targets in a row pays one build.  Hold a :class:`Planner` to
+    asking ten targets in a row, or ten vehicles of the model's structure
+    (``params=``) or currents, pays one build.  Hold a :class:`Planner` to
     keep one for longer.
 
     Parameters
@@ -685,6 +806,11 @@ def plan(
         Fractions of T in (0, 1), one per waypoint.
     warm_start : PlanResult, optional
         A previous plan of the same structure to start from.
+    params : VehicleParams or array of shape (p size,), optional
+        Another vehicle of ``model``'s structure, or its parameter vector
+        ``p``: the same planner re-solves for it (see :meth:`Planner.solve`).
+    current : 3 floats, optional
+        The current, NED (m/s), in place of the vehicle's.
     start : optional
         Deprecated name of ``x0``.
     **options
@@ -703,4 +829,4 @@ def plan(
         raise InputError("obstacles", f"must be (x, y, z, r) each (m), got {count} values")
     planner = planner_for(model, obstacles=count // 4, waypoints=tuple(waypoint_times), **options)
     return planner.solve(target, x0, obstacles=obstacles, waypoints=waypoints,
-                         warm_start=warm_start)  # fmt: skip
+                         warm_start=warm_start, params=params, current=current)  # fmt: skip

@@ -4,7 +4,9 @@
 checked against the planner's options (as many obstacles and waypoints as
 it was built for) and converted: the start state ``x0`` as a full 12-state,
 the target's yaw taken modulo 2 pi towards the start heading.  Its
-:attr:`~PlanRequest.parameters` are the NLP's parameter vector.
+:attr:`~PlanRequest.parameters` begin the NLP's parameter vector (the
+vehicle's numbers ``p`` follow them, see
+:meth:`uv_casadi.ocp.transcription.Transcription.parameters`).
 
 :func:`resolve_x0` takes the start state under its name, ``x0``, or under
 the old keyword ``start`` (deprecated).
@@ -27,6 +29,7 @@ __all__ = [
     "UNSET",
     "PlanRequest",
     "obstacle_array",
+    "request_size",
     "resolve_x0",
     "start_state",
     "target_pose",
@@ -114,6 +117,14 @@ def waypoint_array(waypoints: Any, count: int) -> np.ndarray:
     return _positions("waypoints", waypoints, count, "x, y, z")
 
 
+def request_size(options: PlanOptions) -> int:
+    """Length of a request's :attr:`~PlanRequest.parameters`: 12 + 6 + 4 k + 3 j.
+
+    With ``k`` obstacles and ``j`` waypoints (the options' counts).
+    """
+    return 12 + 6 + 4 * options.obstacles + 3 * len(options.waypoints)
+
+
 @dataclass(frozen=True, eq=False)
 class PlanRequest:
     """A request, checked and converted.
@@ -175,7 +186,8 @@ class PlanRequest:
 
     @property
     def parameters(self) -> np.ndarray:
-        """The NLP's parameter vector [x0 (12), target (6), obstacles (4 k), waypoints (3 j)]."""
+        """The request's part of the NLP's parameters, [x0 (12), target (6), obstacles (4 k),
+        waypoints (3 j)], shape (:func:`request_size`,)."""
         return np.concatenate(
             [self.x0, self.target, self.obstacles.reshape(-1), self.waypoints.reshape(-1)]
         )

@@ -41,7 +41,9 @@ class PlanSolution:
     g : numpy.ndarray, shape (n_g,)
         The constraint values at ``x``.
     parameters : numpy.ndarray, shape (n_p,)
-        The NLP's parameters [x0, target, obstacles, waypoints] it was solved for.
+        The NLP's parameters it was solved for: [x0 (12), target (6),
+        obstacles (4 k), waypoints (3 j), p], ``p`` the vehicle's numbers
+        (:meth:`uv_casadi.VehicleParams.to_vector`, the current among them).
     target : numpy.ndarray, shape (6,)
         The target pose (m, rad) as solved for (its yaw unwrapped towards the start).
     """

@@ -47,6 +47,10 @@ DERIVATIVES = ("nlp_grad", "nlp_jac_g", "nlp_hess_l")
 def cold_options(solver: str, equality: np.ndarray, user: Mapping[str, Any]) -> dict[str, Any]:
     """The ``nlpsol`` options of a cold solve: quiet, 1000 iterations, then the user's.
 
+    The multipliers of the NLP's parameters (``lam_p``) are not computed:
+    nothing uses them, and the shooting steps declare the vehicle's numbers
+    non-differentiable (:mod:`uv_casadi.ocp.transcription`).
+
     Parameters
     ----------
     solver : {"ipopt", "fatrop"}
@@ -55,7 +59,7 @@ def cold_options(solver: str, equality: np.ndarray, user: Mapping[str, Any]) -> 
     user : mapping
         The planner's ``solver_options``, applied last.
     """
-    opts: dict[str, Any] = {"print_time": False}
+    opts: dict[str, Any] = {"print_time": False, "calc_lam_p": False}
     if solver == "ipopt":
         opts.update({
             "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 1000,

@@ -1,10 +1,23 @@
 """The multiple-shooting NLP of a planning problem: variables, bounds, constraints, objective.
 
 Direct multiple shooting over the model's RK4 step (``substeps`` RK4 steps
-per interval, thrust piecewise constant on the intervals).  The NLP has the
-start, target, obstacle centres and waypoints as parameters (see
-:attr:`uv_casadi.ocp.request.PlanRequest.parameters`), so one transcription
-serves every request of its structure.
+per interval, thrust piecewise constant on the intervals).  The NLP's
+parameters are the request's (start, target, obstacle centres and
+waypoints, :attr:`uv_casadi.ocp.request.PlanRequest.parameters`) followed by
+the vehicle's numbers ``p`` (:meth:`uv_casadi.VehicleParams.to_vector`, the
+current among them), so one transcription serves every request and every
+vehicle of its structure (:meth:`Transcription.parameters`).  The numbers
+enter the dynamics once per NLP evaluation (``derive_numbers(p)``, then the
+RK4 step on them, :func:`uv_casadi.simulation.integrators.numbers_step`) and
+the obstacle rows through the hull radius; the NLP graph holds no number of
+the vehicle, so its compiled code is the structure's.  Derivatives are
+exact with respect to the decision variables, the only ones the solvers and
+the Newton corrector take; the shooting steps declare the numbers
+non-differentiable (``is_diff_in``), which makes the derivatives of the
+unexpanded graph about a third cheaper, so the NLP's derivatives with
+respect to its parameters are not available.  The thrust bounds
+are the variables' bounds (:meth:`Transcription.variable_bounds`), set per
+solve from the vehicle's saturation and the planner's limits.
 
 The decision vector is laid out stage by stage, ``[x0, u0, x1, u1, ...,
 xN]`` (then T with free time), and each stage's constraints follow its
@@ -21,8 +34,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..simulation.integrators import make_step
+from ..simulation.integrators import numbers_step
 from .problem import PITCH_LIMIT, PlanProblem
+from .request import PlanRequest, request_size
 
 __all__ = ["EXPAND_LIMIT", "Layout", "Transcription"]
 
@@ -109,10 +123,17 @@ class Transcription:
 
     Attributes
     ----------
+    problem : PlanProblem
+        The problem it was built for: its structure is every vehicle's, its
+        vehicle gives the default bounds :attr:`lbx`, :attr:`ubx`.
     layout : Layout
     expand : bool
         Whether the NLP is small enough to expand to SX (faster to
         evaluate; expanding a large one takes minutes).
+    n_p : int
+        Length of the NLP's parameter vector, :attr:`n_request` + the size of ``p``.
+    n_request : int
+        Length of the request's part (:func:`uv_casadi.ocp.request.request_size`).
     """
 
     def __init__(self, problem: PlanProblem) -> None:
@@ -120,31 +141,40 @@ class Transcription:
         self.problem = problem
         self.layout = Layout.of(problem)
         model = problem.dynamics_model
+        parametric = model.parametric
         n, m, N = N_STATES, model.n_thrusters, opts.intervals
         free_time, substeps = opts.free_time, opts.substeps
-        step = make_step(model, "rk4")
+        step = numbers_step(model, "rk4")  # (state, thrust, dt, numbers)
         x = ca.SX.sym("x", n)
         u = ca.SX.sym("u", m)
+        numbers = ca.SX.sym("numbers", step.size1_in(3))
         # with fixed time the step length is a constant of the graph, so no
         # derivative is taken with respect to it
         h = ca.SX.sym("h") if free_time else ca.SX(opts.t_final / N)
         args, names = ([x, u, h], ["state", "thrust", "h"]) if free_time else (
             [x, u], ["state", "thrust"])  # fmt: skip
-        one = ca.Function("substep", args, [step(x, u, h / substeps)[0]], names, ["next"])
+        args, names = [*args, numbers], [*names, "numbers"]
+        # no derivative is ever taken with respect to the numbers (the solvers and the
+        # corrector differentiate in w only): without their seeds the derivatives of
+        # the unexpanded graph (and its generated code) are about a third smaller
+        no_p = {"is_diff_in": [True] * (len(args) - 1) + [False]}
+        one = ca.Function("substep", args, [step(x, u, h / substeps, numbers)[0]], names,
+                          ["next"], no_p)  # fmt: skip
         if opts.compiled and substeps > 1:
             # the substeps are calls of one step: the generated code holds the
             # derivatives of one step, whatever the number of sub-steps
             margs = [ca.MX.sym("x", n), ca.MX.sym("u", m)]
             margs += [ca.MX.sym("h")] if free_time else []
+            margs += [ca.MX.sym("numbers", numbers.size1())]
             xk_m = margs[0]
             for _ in range(substeps):
                 xk_m = one(xk_m, *margs[1:])
-            interval = ca.Function("interval", margs, [xk_m], names, ["next"])
+            interval = ca.Function("interval", margs, [xk_m], names, ["next"], no_p)
         else:
             xk = x
             for _ in range(substeps):
                 xk = one(xk, *args[1:])
-            interval = ca.Function("interval", args, [xk], names, ["next"])
+            interval = ca.Function("interval", args, [xk], names, ["next"], no_p)
         self.expand = one.n_instructions() * substeps * N < EXPAND_LIMIT
 
         # decision variables stage by stage, [x0, u0, x1, u1, ..., x_N (, T)]:
@@ -156,20 +186,27 @@ class Transcription:
         X = ca.horzcat(XU[:n, :], W[stage * N : stage * N + n])
         U = XU[n:, :]
         T = W[n_w - 1] if free_time else None
-        n_p = 12 + 6 + 4 * opts.obstacles + 3 * len(opts.waypoints)
+        # parameters: the request's, then the vehicle's numbers p
+        n_request = request_size(opts)
+        n_p = n_request + parametric.layout.size
         P = ca.MX.sym("P", n_p)
         start, target = P[0:12], P[12:18]
+        vehicle = P[n_request:]
         t_total = T if T is not None else opts.t_final
         hk = t_total / N
 
         # constraints in stage order, [gap_0, stage-0 constraints, gap_1, ..., stage N],
         # as FATROP needs; rows repeated at every stage are stacked as matrices
-        # (one column per stage) so the graph, and its generated code, stay small
+        # (one column per stage) so the graph, and its generated code, stay small.
+        # The numbers are derived from p once and shared by every interval.
+        shared = len(args) - 1
+        mapped = interval.map("intervals", "serial", N, [shared], [])
         per_stage = [X[:, :-1], U] + ([ca.repmat(hk, 1, N)] if free_time else [])
-        rows: list[tuple[Any, Any, Any]] = [(X[:, 1:] - interval.map(N)(*per_stage), 0.0, 0.0)]
+        gaps = X[:, 1:] - mapped(*per_stage, parametric.derive_numbers(vehicle))
+        rows: list[tuple[Any, Any, Any]] = [(gaps, 0.0, 0.0)]
         extras: dict[int, list[tuple[Any, Any, Any]]] = {0: [(X[:, 0] - start, 0.0, 0.0)], N: []}
         off = 18
-        hull = problem.hull_clearance
+        hull = vehicle[parametric.layout.index("geometry.hull_radius")] + opts.clearance
         for _ in range(opts.obstacles):
             centre, radius = P[off : off + 3], P[off + 3]
             d2 = ca.sum1((X[0:3, :] - ca.repmat(centre, 1, N + 1)) ** 2) - (radius + hull) ** 2
@@ -223,18 +260,68 @@ class Transcription:
         self._ubg = _read_only(np.concatenate(ubg))
         self._g_fn = ca.Function("constraints", [W, P], [self._nlp["g"]])
         self.n_p = n_p
+        self.n_request = n_request
 
-        # variable bounds
+        # variable bounds: the states' here, the thrusts' per vehicle (variable_bounds)
         lbx = np.full((N + 1, n), -np.inf)
         ubx = np.full((N + 1, n), np.inf)
         lbx[:, 4], ubx[:, 4] = -PITCH_LIMIT, PITCH_LIMIT
         if opts.depth_window is not None:
             lbx[:, 2], ubx[:, 2] = opts.depth_window
-        lbu = np.tile(problem.thrust_min, (N, 1))
-        ubu = np.tile(problem.thrust_max, (N, 1))
-        t_bounds = opts.t_bounds if free_time else (opts.t_final, opts.t_final)
-        self._lbx = _read_only(self.layout.pack(lbx, lbu, t_bounds[0]))
-        self._ubx = _read_only(self.layout.pack(ubx, ubu, t_bounds[1]))
+        self._state_bounds = (lbx, ubx)
+        self._lbx, self._ubx = self.variable_bounds(problem.thrust_min, problem.thrust_max)
+
+    def variable_bounds(
+        self, thrust_min: np.ndarray, thrust_max: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The decision variables' bounds for the thrust bounds of a solve.
+
+        Parameters
+        ----------
+        thrust_min, thrust_max : numpy.ndarray, shape (n_thrusters,)
+            The thrust bounds a plan keeps (N): the planner's and the
+            vehicle's, intersected (:attr:`PlanProblem.thrust_min
+            <uv_casadi.ocp.problem.PlanProblem.thrust_min>` of the solve's
+            vehicle).
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray)
+            ``lbx`` and ``ubx``, each of shape (n_w,), read-only: the thrust
+            bounds at every interval, |theta| below the pitch limit, the depth
+            window, and T's bounds (or its fixed value).
+        """
+        opts = self.problem.options
+        N = opts.intervals
+        lbx, ubx = self._state_bounds
+        lbu = np.tile(np.asarray(thrust_min, dtype=float), (N, 1))
+        ubu = np.tile(np.asarray(thrust_max, dtype=float), (N, 1))
+        t_bounds = opts.t_bounds if opts.free_time else (opts.t_final, opts.t_final)
+        return (
+            _read_only(self.layout.pack(lbx, lbu, t_bounds[0])),
+            _read_only(self.layout.pack(ubx, ubu, t_bounds[1])),
+        )
+
+    def parameters(self, request: PlanRequest, p: np.ndarray) -> np.ndarray:
+        """The NLP's parameter vector: ``request.parameters``, then the vehicle's ``p``.
+
+        Parameters
+        ----------
+        request : PlanRequest
+        p : numpy.ndarray, shape (p size,)
+            The vehicle's numbers (:meth:`uv_casadi.VehicleParams.to_vector`),
+            checked (:meth:`uv_casadi.ocp.problem.PlanProblem.for_vehicle`).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_p,)
+        """
+        return np.concatenate([request.parameters, p])
+
+    @property
+    def vehicle_slice(self) -> slice:
+        """Where the vehicle's ``p`` sits in the NLP's parameter vector."""
+        return slice(self.n_request, self.n_p)
 
     @property
     def nlp(self) -> dict[str, Any]:
@@ -243,12 +330,14 @@ class Transcription:
 
     @property
     def lbx(self) -> np.ndarray:
-        """Lower bounds of the decision variables, shape (n_w,), read-only."""
+        """Lower bounds of the decision variables for the planner's own vehicle, shape (n_w,),
+        read-only (another vehicle's: :meth:`variable_bounds`)."""
         return self._lbx
 
     @property
     def ubx(self) -> np.ndarray:
-        """Upper bounds of the decision variables, shape (n_w,), read-only."""
+        """Upper bounds of the decision variables for the planner's own vehicle, shape (n_w,),
+        read-only (another vehicle's: :meth:`variable_bounds`)."""
         return self._ubx
 
     @property
@@ -277,16 +366,28 @@ class Transcription:
         return self._lbg == self._ubg
 
     def constraints(self, w: np.ndarray, parameters: np.ndarray) -> np.ndarray:
-        """The constraint values g(w, P), shape (n_g,)."""
+        """The constraint values g(w, P), shape (n_g,), for the NLP parameters P (n_p,)."""
         return np.asarray(self._g_fn(w, parameters)).ravel()
 
-    def max_violation(self, w: np.ndarray, g: np.ndarray) -> float:
-        """Largest violation of a bound or constraint at ``w`` with constraint values ``g``."""
+    def max_violation(
+        self,
+        w: np.ndarray,
+        g: np.ndarray,
+        lbx: np.ndarray | None = None,
+        ubx: np.ndarray | None = None,
+    ) -> float:
+        """Largest violation of a bound or constraint at ``w`` with constraint values ``g``.
+
+        ``lbx`` and ``ubx`` are the solve's variable bounds (:meth:`variable_bounds`);
+        by default the planner's own vehicle's.
+        """
+        lbx = self._lbx if lbx is None else lbx
+        ubx = self._ubx if ubx is None else ubx
         return float(
             max(
                 np.max(np.maximum(self._lbg - g, 0.0), initial=0.0),
                 np.max(np.maximum(g - self._ubg, 0.0), initial=0.0),
-                np.max(np.maximum(self._lbx - w, 0.0), initial=0.0),
-                np.max(np.maximum(w - self._ubx, 0.0), initial=0.0),
+                np.max(np.maximum(lbx - w, 0.0), initial=0.0),
+                np.max(np.maximum(w - ubx, 0.0), initial=0.0),
             )
         )

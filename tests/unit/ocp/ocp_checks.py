@@ -36,18 +36,27 @@ def resimulate(model: VehicleModel, result: PlanResult, factor: int = 10) -> Tra
     return simulate(model, profile, dt=h / factor, x0=traj.state[0])
 
 
-def params_for(target: Sequence[float], *extra: float) -> np.ndarray:
-    """The NLP parameters for a plan from rest at the origin to ``target`` (then ``extra``)."""
-    return np.concatenate([np.zeros(12), np.array(target, dtype=float), np.array(extra)])
+def params_for(model: VehicleModel, target: Sequence[float], *extra: float) -> np.ndarray:
+    """The NLP parameters for a plan of ``model``'s vehicle from rest at the origin to
+    ``target`` (then ``extra``, the obstacles and waypoints): the request's, then ``p``."""
+    request = np.concatenate([np.zeros(12), np.array(target, dtype=float), np.array(extra)])
+    return np.concatenate([request, model.p])
 
 
-def kkt_error(planner: Planner, result: PlanResult, params: np.ndarray) -> float:
+def kkt_error(
+    planner: Planner,
+    result: PlanResult,
+    params: np.ndarray,
+    bounds: tuple[np.ndarray, np.ndarray] | None = None,
+) -> float:
     """First-order optimality of a plan, from the NLP's own graph (not the solver's functions).
 
     Stationarity of the Lagrangian, feasibility, and complementarity with
-    multipliers of the right sign, all in one number (inf-norm).
+    multipliers of the right sign, all in one number (inf-norm).  ``bounds``
+    are the variables' (lbx, ubx), by default the planner's own vehicle's.
     """
     tr = planner.transcription
+    lbx, ubx = (tr.lbx, tr.ubx) if bounds is None else bounds
     nlp = tr.nlp
     lam = ca.MX.sym("lam", nlp["g"].size1())
     lagrangian = nlp["f"] + ca.dot(lam, nlp["g"])
@@ -57,7 +66,7 @@ def kkt_error(planner: Planner, result: PlanResult, params: np.ndarray) -> float
     w, lam_g, lam_x = result.solution.x, result.solution.lam_g, result.solution.lam_x
     grad, g = (np.asarray(v).ravel() for v in fn(w, params, lam_g))
     with np.errstate(invalid="ignore"):  # 0 * inf where a side has no bound
-        errors = _kkt_terms(grad, g, w, lam_g, lam_x, tr.lbg, tr.ubg, tr.lbx, tr.ubx)
+        errors = _kkt_terms(grad, g, w, lam_g, lam_x, tr.lbg, tr.ubg, lbx, ubx)
     return float(max(np.max(e, initial=0.0) for e in errors))  # NaN anywhere: NaN, and fails
 
 

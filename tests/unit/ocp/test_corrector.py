@@ -34,14 +34,14 @@ def test_warm_re_solve_is_newton_and_finds_the_solvers_optimum(
     assert warm.cost == pytest.approx(cold.cost, rel=1e-8)
     assert np.allclose(warm.trajectory.thrust, cold.trajectory.thrust, atol=1e-5)
     assert warm.max_violation < 1e-8
-    assert kkt_error(planner, warm, params_for(NEW)) < 1e-7
+    assert kkt_error(planner, warm, params_for(restoring, NEW)) < 1e-7
     # a sequence of re-solves, each from the last: the user asking targets in a row
     prev = warm
     for k in range(1, 4):
         target = [11 - 0.3 * k, 4 + 0.2 * k, 2.5, 0, 0, D(40 + 2 * k)]
         prev = planner.solve(target, warm_start=prev)
         assert prev.success and prev.method == "newton"
-        assert kkt_error(planner, prev, params_for(target)) < 1e-7
+        assert kkt_error(planner, prev, params_for(restoring, target)) < 1e-7
 
 
 def test_a_new_start_state_is_corrected_too(restoring: VehicleModel) -> None:
@@ -73,7 +73,7 @@ def test_active_thrust_bounds_and_a_changing_active_set(
     assert warm.cost == pytest.approx(by_ipopt.cost, rel=1e-8)
     assert np.allclose(warm.trajectory.thrust, by_ipopt.trajectory.thrust, atol=1e-5)
     assert np.all(np.abs(warm.trajectory.thrust) <= 3.0 + 1e-9)
-    assert kkt_error(planner, warm, params_for(target)) < 1e-7
+    assert kkt_error(planner, warm, params_for(restoring, target)) < 1e-7
 
 
 def test_an_active_obstacle_moves(restoring: VehicleModel) -> None:
@@ -100,11 +100,13 @@ def test_far_targets_fall_back_to_the_solver_quickly(restoring: VehicleModel) ->
     corrector = planner.corrector
     assert corrector is not None and first.solution is not None
     guess = planner.shifted_guess(first, planner.request(far))
-    attempt = corrector.solve(guess, first.solution.lam_g, first.solution.lam_x, params_for(far))
+    attempt = corrector.solve(
+        guess, first.solution.lam_g, first.solution.lam_x, params_for(restoring, far)
+    )
     assert not attempt.success and "diverge" in attempt.reason and attempt.iterations <= 6
     result = planner.solve(far, warm_start=first)
     assert result.success and result.method == "ipopt"
-    assert kkt_error(planner, result, params_for(far)) < 1e-6
+    assert kkt_error(planner, result, params_for(restoring, far)) < 1e-6
 
 
 def test_where_there_is_no_corrector(restoring: VehicleModel) -> None:
@@ -157,7 +159,7 @@ def test_rate_bound_waypoint_and_target_tolerance(restoring: VehicleModel) -> No
     end_error = np.abs(warm.trajectory.state[-1, :3] - target[:3])
     assert end_error.max() == pytest.approx(0.05, abs=1e-8)  # the end sits on its box
     assert np.allclose(warm.trajectory.state[15, :3], [5.2, 3, 1.0], atol=1e-8)
-    params = params_for(target, 5.2, 3, 1.0)
+    params = params_for(restoring, target, 5.2, 3, 1.0)
     assert kkt_error(planner, warm, params) < 1e-7
 
 
@@ -172,7 +174,7 @@ def test_depth_window_at_the_start_and_another_structure(restoring: VehicleModel
     target = [10.2, 5.1, 2.05, 0, 0, D(46)]
     warm = planner.solve(target, warm_start=first)
     assert warm.success and warm.method == "newton"
-    assert kkt_error(planner, warm, params_for(target)) < 1e-7
+    assert kkt_error(planner, warm, params_for(restoring, target)) < 1e-7
     assert warm.trajectory.state[:, 2].min() >= -1e-9
     other = Planner(restoring, obstacles=1, **SHORT)
     with pytest.raises(InputError, match="warm_start is a plan of another problem structure"):

@@ -43,3 +43,28 @@ def test_what_the_planner_cannot_take() -> None:
     assert info.value.argument == "model"
     with pytest.raises(InputError, match="model must be a VehicleModel"):
         PlanProblem("ideal", PlanOptions())  # type: ignore[arg-type]
+
+
+def test_the_problem_for_the_vehicle_of_a_solve(
+    restoring: VehicleModel, full: VehicleModel
+) -> None:
+    """Another vehicle of the structure: its numbers, its thrust limits, its hull; the same
+    vehicle (as params, as p, or no change) is the problem itself; nothing is built."""
+    problem = PlanProblem(restoring, PlanOptions(thrust_max=30.0))
+    assert problem.for_vehicle() is problem
+    assert problem.for_vehicle(restoring.params) is problem
+    assert problem.for_vehicle(restoring.p.copy()) is problem
+    other = VehicleParams(hull_radius=0.12, thrust_min=-10.0, thrust_max=(5.0, 5.0, 50.0, 50.0))
+    for given in (other, other.to_vector()):
+        vehicle = problem.for_vehicle(given)
+        assert vehicle.model is restoring and vehicle.options is problem.options
+        np.testing.assert_array_equal(vehicle.thrust_min, [-10.0] * 4)
+        np.testing.assert_array_equal(vehicle.thrust_max, [5.0, 5.0, 30.0, 30.0])  # intersected
+        np.testing.assert_array_equal(vehicle.p, other.to_vector())
+        assert vehicle.hull_clearance == pytest.approx(0.12 + 0.2)
+    assert vehicle.structure == problem.structure  # saturation is no structure to the planner
+    # the current alone, on a model that has the term
+    moving = PlanProblem(full, PlanOptions()).for_vehicle(current=[0.1, -0.2, 0.0])
+    assert moving.params.current == (0.1, -0.2, 0.0) and moving.params.mass == full.params.mass
+    index = full.parametric.layout.entry("environment.current").slice
+    np.testing.assert_array_equal(moving.p[index], [0.1, -0.2, 0.0])

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from uv_casadi import CompilationError, CompilerWarning, VehicleModel
+from uv_casadi import CompilationError, CompilerWarning, VehicleModel, VehicleParams
 from uv_casadi.ocp import Planner, planner_for
 from uv_casadi.ocp.solvers import cold_options, outcome_message, solver_status, warm_options
 from uv_casadi.simulation import compiled as compiled_module
@@ -84,7 +84,9 @@ def test_compiled_nlp_is_cached_on_disk_and_agrees(
 ) -> None:
     """The one test that compiles an NLP (the ideal model: a few seconds of gcc).  The
     compiled functions give the interpreted plan; a second planner of the same structure
-    loads the library from the cache with no compiler at all."""
+    loads the library from the cache with no compiler at all, and so does a planner for
+    another vehicle of that structure (the library is the structure's: the vehicle's
+    numbers are parameters of the NLP), here and in another process."""
     monkeypatch.setenv("UV_CASADI_CACHE_DIR", str(tmp_path))
     target = [6, 3, 1, 0, 0, D(30)]
     opts: dict[str, Any] = {"intervals": 30, "t_final": 15.0, "substeps": 2, "solver": "fatrop"}
@@ -104,12 +106,24 @@ def test_compiled_nlp_is_cached_on_disk_and_agrees(
     assert warm.success and warm.method == "newton"  # on the compiled derivatives
     reference = Planner(ideal, **opts).solve([6.5, 3, 1, 0, 0, D(30)])
     assert warm.cost == pytest.approx(reference.cost, rel=1e-8)
-    # another process: the cache key (the serialised NLP graph) is the same there
+    # another vehicle of the structure: the same library, and the plan of a re-solve
+    heavier = ideal.with_params(VehicleParams(mass=34.0, Iyy=4.1, Izz=4.1, thrust_max=30.0))
+    other = Planner(heavier, compiled=True, **opts)
+    for_heavier = other.solve(target)
+    assert other.compiled_library == first.compiled_library
+    re_solved = second.solve(target, params=heavier.params)
+    assert for_heavier.success and for_heavier.cost > compiled.cost
+    assert re_solved.cost == pytest.approx(for_heavier.cost, rel=1e-9)
+    np.testing.assert_allclose(re_solved.trajectory.state, for_heavier.trajectory.state,
+                               rtol=0, atol=1e-8)  # fmt: skip
+    # another process, another vehicle: the cache key (the serialised NLP graph) is the
+    # structure's there too
     code = (
         "import warnings; warnings.simplefilter('error')\n"
-        "from uv_casadi import build_model\nfrom uv_casadi.ocp import Planner\n"
-        "p = Planner(build_model(terms='ideal'), intervals=30, t_final=15.0, substeps=2, "
-        "solver='fatrop', compiled=True)\np.build()\nprint(p.compiled_library)"
+        "from uv_casadi import VehicleParams, build_model\nfrom uv_casadi.ocp import Planner\n"
+        "p = Planner(build_model(VehicleParams(mass=31.0, current=(0.1, 0.0, 0.0)), "
+        "terms='ideal'), intervals=30, t_final=15.0, substeps=2, solver='fatrop', "
+        "compiled=True)\np.build()\nprint(p.compiled_library)"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env=dict(os.environ), timeout=300, check=False)  # fmt: skip

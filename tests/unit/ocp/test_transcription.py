@@ -58,15 +58,19 @@ def test_the_vehicles_limits_are_the_thrust_bounds() -> None:
     np.testing.assert_array_equal(hi, np.tile([3.5, 3.5, 2.0, 2.0], (4, 1)))
 
 
-def test_the_constraints_at_a_known_point(transcription: Transcription) -> None:
+def test_the_constraints_at_a_known_point(
+    transcription: Transcription, restoring: VehicleModel
+) -> None:
     """Rest at the origin throughout: no shooting gap, the start holds, the waypoint and
     target rows are the offsets, the obstacle rows the squared clearances, no rate."""
     nlp = transcription.nlp
     assert nlp["x"].size1() == transcription.n_w and nlp["p"].size1() == transcription.n_p
-    assert transcription.n_p == 12 + 6 + 4 + 3
+    assert transcription.n_request == 12 + 6 + 4 + 3  # then the vehicle's numbers
+    assert transcription.n_p == transcription.n_request + restoring.p.size
+    assert transcription.vehicle_slice == slice(25, transcription.n_p)
     w = np.zeros(transcription.n_w)
     target, obstacle, waypoint = [1, 2, 3, 0, 0, 0.5], [3, 0, 0, 1], [0.5, 0.5, 0]
-    params = np.r_[np.zeros(12), target, obstacle, waypoint]
+    params = np.r_[np.zeros(12), target, obstacle, waypoint, restoring.p]
     g = transcription.constraints(w, params)
     assert g.shape == (transcription.n_g,) and transcription.equality.shape == g.shape
     hull = 0.1 + 0.2
@@ -82,3 +86,30 @@ def test_the_constraints_at_a_known_point(transcription: Transcription) -> None:
     assert transcription.max_violation(w, g) == pytest.approx(3.0 - 0.1)  # the end offset
     eq = transcription.equality
     assert np.sum(eq) == 12 * 10 + 12 + 3 + 6  # gaps, start, waypoint, end velocity
+    # the hull radius is the vehicle's, from p: 0.3 m of hull keeps 0.2 m more clear
+    wider = params.copy()
+    wider[25 + restoring.parametric.layout.index("geometry.hull_radius")] = 0.3
+    g_wider = transcription.constraints(w, wider)
+    narrower = 3.0**2 - (1 + 0.3 + 0.2) ** 2
+    assert np.sum(np.isclose(g_wider, narrower, rtol=0, atol=1e-12)) == 11
+    np.testing.assert_array_equal(np.isclose(g_wider, g, rtol=0, atol=0), g != clearance)
+
+
+def test_the_thrust_bounds_are_set_per_vehicle(
+    transcription: Transcription, restoring: VehicleModel
+) -> None:
+    """The NLP's thrust bounds are the variables' bounds of a solve: one transcription gives
+    any vehicle's, the states' bounds unchanged."""
+    lbx, ubx = transcription.variable_bounds(np.full(4, -3.5), np.array([3.5, 3.5, 2.0, 2.0]))
+    layout = transcription.layout
+    (x_lo, u_lo, _), (x_hi, u_hi, _) = layout.unpack(np.array(lbx)), layout.unpack(np.array(ubx))
+    np.testing.assert_array_equal(x_hi[:, 4], PITCH_LIMIT)
+    np.testing.assert_array_equal(u_lo, -3.5)
+    np.testing.assert_array_equal(u_hi, np.tile([3.5, 3.5, 2.0, 2.0], (10, 1)))
+    own_lo, _, _ = layout.unpack(np.array(transcription.lbx))
+    np.testing.assert_array_equal(x_lo, own_lo)  # pitch and depth as before
+    assert not lbx.flags.writeable and not ubx.flags.writeable
+    w = layout.pack(np.zeros((11, 12)), np.full((10, 4), 3.0), 5.0)
+    g = transcription.constraints(w, np.r_[np.zeros(transcription.n_request), restoring.p])
+    assert transcription.max_violation(w, g, lbx, ubx) >= 1.0  # 3 N above the 2 N bound
+    assert transcription.max_violation(w, g) < 1.0  # within the planner's own 40 N
