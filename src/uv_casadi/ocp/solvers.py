@@ -149,12 +149,21 @@ class NlpSolvers:
 
     @property
     def warm(self) -> ca.Function:
-        """The same NLP with the warm-start options (built on first use)."""
+        """The same NLP with the warm-start options (built on first use).
+
+        It shares the cold solver's functions and derivatives (CasADi's
+        ``cache`` option: the same NLP, only the solver's options differ), so
+        it is made in milliseconds, not by a second expansion and
+        differentiation of the NLP.
+        """
         if self._warm is None:
             opts = warm_options(self.solver, self._opts, self._user)
             source: Any = self.compiled_library or self.transcription.nlp
             if self.compiled_library:
                 opts.pop("expand", None)
+            else:
+                opts["cache"] = {name: self.cold.get_function(name)
+                                 for name in self.cold.get_function()}  # fmt: skip
             self._warm = ca.nlpsol("planner_warm", self.solver, source, opts)
         return self._warm
 

@@ -40,8 +40,14 @@ from .request import PlanRequest, request_size
 
 __all__ = ["EXPAND_LIMIT", "Layout", "Transcription"]
 
-EXPAND_LIMIT = 150_000
-"""The NLP is expanded to SX when its RK4 steps total fewer instructions than this."""
+EXPAND_LIMIT = 60_000
+"""The NLP is expanded to SX when its RK4 steps total fewer instructions than this.
+
+Expanded, a small NLP solves faster (the restoring model's 100 steps of 570
+instructions: 0.13 s against 0.14 s unexpanded) but takes a second or more
+to build, growing with the size (4 s for the full model's 60 steps of 2300
+instructions, which then solve no faster than unexpanded, built in 0.2 s).
+"""
 
 N_STATES = 12
 """States per stage: [x, y, z, phi, theta, psi, u, v, w, p, q, r]."""
