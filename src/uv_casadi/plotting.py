@@ -69,7 +69,66 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], dpi: int = 110) -> No
 def _new_figure(figsize: tuple[float, float]) -> Figure:
     from matplotlib.figure import Figure
 
+    _show_figures_in_ipython()
     return Figure(figsize=figsize, layout="constrained")
+
+
+def _show_figures_in_ipython() -> None:
+    """In an IPython kernel, have figures displayed as images, as pyplot's inline backend does.
+
+    IPython draws a :class:`~matplotlib.figure.Figure` (a cell's last value, or
+    ``display(fig)``) only through the image formatters that the inline backend
+    registers when pyplot loads it (or after ``%matplotlib inline``).  Figures
+    built without pyplot would show as ``<Figure size ... with 6 Axes>``, so the
+    same formatter is registered here: ``print_figure``, in the formats and with
+    the arguments of the ``InlineBackend`` configuration (PNG, tight bounding
+    box by default).  Nothing happens outside IPython (IPython is never
+    imported), nor when a formatter for figures is already there (the user's
+    ``%matplotlib inline`` or ``%config InlineBackend.figure_formats`` win).
+    The figures stay out of pyplot, so pyplot's own display (``flush_figures``)
+    never draws them a second time.
+    """
+    import sys
+
+    if "IPython" not in sys.modules:  # a script, the CLI: nothing to do
+        return
+    from IPython import get_ipython
+
+    shell = get_ipython()
+    formatters = getattr(getattr(shell, "display_formatter", None), "formatters", None)
+    if not formatters:
+        return
+    from matplotlib.figure import Figure
+
+    if any(Figure in f.type_printers for f in formatters.values()):
+        return
+    formats: Any = {"png"}
+    kwargs: dict[str, Any] = {"bbox_inches": "tight"}
+    try:
+        from matplotlib_inline.config import InlineBackend
+    except ImportError:  # pragma: no cover - ipykernel depends on it
+        pass
+    else:
+        config = InlineBackend.instance(parent=shell)
+        formats, kwargs = set(config.figure_formats), dict(config.print_figure_kwargs)
+    # what IPython's select_figure_formats does, without its matplotlib.get_backend()
+    # (which may import pyplot to resolve the backend)
+    from functools import partial
+
+    from IPython.core.pylabtools import print_figure, retina_figure
+
+    printers = {
+        "png": ("image/png", partial(print_figure, fmt="png", base64=True, **kwargs)),
+        "retina": ("image/png", partial(retina_figure, base64=True, **kwargs)),
+        "jpeg": ("image/jpeg", partial(print_figure, fmt="jpg", base64=True, **kwargs)),
+        "svg": ("image/svg+xml", partial(print_figure, fmt="svg", **kwargs)),
+        "pdf": ("application/pdf", partial(print_figure, fmt="pdf", base64=True, **kwargs)),
+    }
+    aliases = {"png2x": "retina", "jpg": "jpeg"}
+    for fmt in sorted({aliases.get(f, f) for f in formats} & printers.keys()) or ["png"]:
+        mime, printer = printers[fmt]
+        if mime in formatters:
+            formatters[mime].for_type(Figure, printer)
 
 
 def _layout() -> tuple[Figure, Any, list[Axes]]:

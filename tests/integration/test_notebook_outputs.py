@@ -1,0 +1,144 @@
+"""The notebooks show their figures when executed as Jupyter executes them.
+
+``pytest --nbmake`` only checks that the cells run, under CI's ``MPLBACKEND=Agg``.
+Here each notebook runs in an ipykernel ``python3`` kernel started without
+``MPLBACKEND`` (as Jupyter, JupyterLab and ``jupyter nbconvert --execute`` start
+it), and every cell that plots must hold exactly one image: one, not the
+``<Figure size ...>`` text alone, and not the same figure drawn twice.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+nbformat = pytest.importorskip("nbformat")
+nbclient = pytest.importorskip("nbclient")
+pytest.importorskip("ipykernel")
+
+ROOT = Path(__file__).resolve().parents[2]
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
+CELL_TIMEOUT_S = 600
+IMAGE_TYPES = ("image/png", "image/svg+xml", "image/jpeg", "application/pdf")
+# a cell plots when it calls plot_*(...) or <trajectory>.plot(...) outside a def
+PLOT_CALL = re.compile(r"^(?=\S).*?\b(?:plot_\w+|\.plot)\(", flags=re.M)
+
+
+def kernel_environment() -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
+    env["PYDEVD_DISABLE_FILE_VALIDATION"] = "1"  # no debugger warning on stderr
+    return env
+
+
+# the ways a figure reaches a cell's output, each cell ending in one figure
+DISPLAY_CELLS = {
+    "last value": (
+        "from uv_casadi.plotting import _new_figure\n"
+        "fig = _new_figure((2.0, 2.0))\n"
+        "fig.add_subplot().plot([0, 1])\n"
+        "fig"
+    ),
+    "display()": "display(fig)\nNone",
+    "display() then pyplot's inline backend": (
+        "import matplotlib.pyplot as plt\ndisplay(fig)\nplt.plot([1, 0])"
+    ),
+    "last value with pyplot imported": "fig",
+}
+
+
+def display_notebook() -> Any:
+    return nbformat.v4.new_notebook(
+        cells=[nbformat.v4.new_code_cell(code) for code in DISPLAY_CELLS.values()]
+    )
+
+
+async def execute_all() -> dict[str, Any]:
+    """All notebooks at once, one kernel each (the wall time is the slowest one's)."""
+
+    async def run(nb: Any, folder: Path) -> Any:
+        client = nbclient.NotebookClient(
+            nb,
+            kernel_name="python3",
+            timeout=CELL_TIMEOUT_S,
+            resources={"metadata": {"path": str(folder)}},
+        )
+        await client.async_execute(env=kernel_environment())
+        return nb
+
+    jobs = {path.name: (nbformat.read(path, as_version=4), path.parent) for path in NOTEBOOKS}
+    jobs["display"] = (display_notebook(), ROOT)
+    done = await asyncio.gather(*(run(nb, folder) for nb, folder in jobs.values()))
+    return dict(zip(jobs, done, strict=True))
+
+
+@pytest.fixture(scope="module")
+def executed() -> dict[str, Any]:
+    return asyncio.run(execute_all())
+
+
+def images(cell: Any) -> list[str]:
+    return [
+        mime
+        for output in cell.get("outputs", [])
+        if output.get("output_type") in ("display_data", "execute_result")
+        for mime in output.get("data", {})
+        if mime in IMAGE_TYPES
+    ]
+
+
+def plotting_cells(nb: Any) -> list[Any]:
+    return [c for c in nb.cells if c.cell_type == "code" and PLOT_CALL.search(c.source)]
+
+
+@pytest.mark.parametrize("name", [p.name for p in NOTEBOOKS])
+def test_every_plotting_cell_shows_one_image(executed: dict[str, Any], name: str) -> None:
+    nb = executed[name]
+    cells = plotting_cells(nb)
+    assert cells, f"{name} plots nothing"
+    for cell in cells:
+        shown = images(cell)
+        assert shown == ["image/png"], (
+            f"{name}: a plotting cell shows {shown or 'no image'}:\n{cell.source}"
+        )
+    # and no cell anywhere holds a figure only as text
+    for cell in nb.cells:
+        for output in cell.get("outputs", []):
+            text = "".join(output.get("data", {}).get("text/plain", ""))
+            if text.startswith("<Figure size"):
+                assert "image/png" in output["data"], f"{name}: {text}"
+
+
+@pytest.mark.parametrize("way", list(DISPLAY_CELLS))
+def test_a_figure_is_shown_once_as_png(executed: dict[str, Any], way: str) -> None:
+    cell = executed["display"].cells[list(DISPLAY_CELLS).index(way)]
+    # the pyplot cell also shows pyplot's own figure, drawn by the inline backend
+    expected = 2 if "inline backend" in way else 1
+    assert images(cell) == ["image/png"] * expected, cell.outputs
+
+
+def test_scripts_import_neither_ipython_nor_pyplot() -> None:
+    """Outside IPython the figures stay plain Figure objects: nothing more is imported."""
+    code = (
+        "import sys\n"
+        "from uv_casadi.plotting import _new_figure\n"
+        "fig = _new_figure((2.0, 2.0))\n"
+        "fig.add_subplot().plot([0, 1])\n"
+        "fig.canvas.draw()\n"
+        "print(sorted(m for m in ('IPython', 'matplotlib.pyplot') if m in sys.modules))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        env=kernel_environment(),
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+    )
+    assert out.stdout.strip() == "[]"
