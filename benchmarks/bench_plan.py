@@ -18,7 +18,19 @@ and each row is the best of its rounds; ratios are to the plain Opti solve.
 The compiled NLP is built into an empty, temporary cache, so the run shows
 what the first use ever pays (the compilation) and what later uses pay (a
 cache hit).
-Run: ``python benchmarks/bench_plan.py``.
+
+A second table plans the same manoeuvre for a new vehicle of the same
+structure (B: mass and inertias +10 %, thruster 1 at gain 1.05, the centre
+of buoyancy 2 cm above the centre of gravity, not 1.5): re-solved by the
+planners of the paper's vehicle with B's numbers as NLP parameters
+(``solve(..., params=B)``: cold, warm from the paper vehicle's plan, and by
+the Newton corrector) against building a planner for B and solving
+(interpreted: the NLP's build; compiled: a cache hit, and a new compilation
+into an empty cache, which a cache keyed by the numbers would pay for every
+vehicle).  Medians of interleaved repeats, with the ratios of building to
+re-solving.
+Run: ``python benchmarks/bench_plan.py`` (``--quick``: fewer rounds, one
+compilation).
 """
 
 from __future__ import annotations
@@ -35,7 +47,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from uv_casadi import build_model
+from uv_casadi import VehicleParams, build_model
 from uv_casadi.ocp import Planner
 
 N, T_END = 100, 20.0
@@ -90,10 +102,103 @@ def interleaved(
     return best
 
 
+def medians(
+    paths: dict[str, Callable[[], tuple[str, float]]], rounds: int
+) -> dict[str, tuple[float, str, float]]:
+    """Median time, method and cost of each path over ``rounds`` interleaved rounds."""
+    times: dict[str, list[float]] = {name: [] for name in paths}
+    last: dict[str, tuple[str, float]] = {}
+    for _ in range(rounds):
+        for name, fn in paths.items():
+            t0 = time.perf_counter()
+            last[name] = fn()
+            times[name].append(time.perf_counter() - t0)
+    return {name: (float(np.median(times[name])), *last[name]) for name in paths}
+
+
+def vehicle_b() -> VehicleParams:
+    """The new vehicle: mass and inertias +10 %, thruster 1 at gain 1.05, CB 2 cm above CG."""
+    a = VehicleParams()
+    return a.replace(mass=1.1 * a.mass, Ixx=1.1 * a.Ixx, Iyy=1.1 * a.Iyy, Izz=1.1 * a.Izz,
+                     thrust_gain=(1.05, 1.0, 1.0, 1.0), r_b=(0.0, 0.0, -0.02))  # fmt: skip
+
+
+def new_vehicle_table(
+    planners: dict[str, Planner], no_newton: dict[str, Planner], reference: dict[str, Any],
+    rounds: int, compiles: int,
+) -> None:  # fmt: skip
+    """Re-solving for vehicle B against building (and compiling) a planner for it."""
+    b = vehicle_b()
+    model_b = build_model(b, terms="restoring", kinematics="euler")
+    grid: dict[str, Any] = {"intervals": N, "t_final": T_END, "substeps": 1}
+
+    def build_and_solve(solver: str) -> Callable[[], tuple[str, float]]:
+        def run() -> tuple[str, float]:
+            compiled: dict[str, Any] = {"solver": "fatrop", "compiled": True}
+            compiled = compiled if solver == "fatrop" else {}
+            res = Planner(model_b, **grid, **compiled).solve(TARGET)
+            assert res.success, res.message
+            return res.method, res.cost
+
+        return run
+
+    def re_solve(solver: str, warm: str) -> Callable[[], tuple[str, float]]:
+        runner = no_newton[solver] if warm == "solver" else planners[solver]
+
+        def run() -> tuple[str, float]:
+            res = runner.solve(TARGET, params=b, warm_start=reference[solver] if warm else None)
+            assert res.success, res.message
+            return res.method, res.cost
+
+        return run
+
+    def new_compile() -> tuple[str, float]:
+        cache = tempfile.mkdtemp(prefix="uv_casadi_bench_cache_")
+        previous = os.environ["UV_CASADI_CACHE_DIR"]
+        os.environ["UV_CASADI_CACHE_DIR"] = cache  # empty: what a cache by numbers would pay
+        try:
+            return build_and_solve("fatrop")()
+        finally:
+            os.environ["UV_CASADI_CACHE_DIR"] = previous
+            shutil.rmtree(cache, ignore_errors=True)
+
+    labels = {"ipopt": "IPOPT", "fatrop": "FATROP, compiled"}
+    paths: dict[str, Callable[[], tuple[str, float]]] = {}
+    for solver, label in labels.items():
+        paths[f"{label}: build a planner for B, solve"] = build_and_solve(solver)
+        paths[f"{label}: re-solve for B, cold"] = re_solve(solver, "")
+        paths[f"{label}: re-solve for B, warm"] = re_solve(solver, "solver")
+        paths[f"{label}: re-solve for B, Newton"] = re_solve(solver, "newton")
+    table = medians(paths, rounds)
+    compile_time = medians({"new compile": new_compile}, compiles)["new compile"]
+    print(f"\nnew vehicle B of the same structure (mass, inertias +10 %, gain 1.05, CB 2 cm "
+          f"above CG); medians of {rounds} interleaved rounds")  # fmt: skip
+    print(f"{'path':48s} {'time (ms)':>10s} {'method':>7s} {'cost (N^2 s)':>13s}")
+    rows = list(table.items())
+    rows.insert(5, ("FATROP, compiled: new compile for B, solve", compile_time))
+    for name, (sec, method, cost) in rows:
+        print(f"{name:48s} {sec * 1e3:10.1f} {method:>7s} {cost:13.4f}")
+    for solver, label in labels.items():
+        build = table[f"{label}: build a planner for B, solve"][0]
+        ratios = ", ".join(
+            f"{how} {build / table[f'{label}: re-solve for B, {how}'][0]:.0f}x"
+            for how in ("cold", "warm", "Newton")
+        )
+        line = f"{label}: building a planner for B takes longer than re-solving: {ratios}"
+        if solver == "fatrop":
+            newton = table[f"{label}: re-solve for B, Newton"][0]
+            line += (f"; a new compile {compile_time[0] / build:.0f}x the cache hit, "
+                     f"{compile_time[0] / newton:.0f}x the Newton re-solve")  # fmt: skip
+        print(line)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--quick", action="store_true",
+                        help="two rounds and one compilation of the new vehicle's NLP")  # fmt: skip
     args = parser.parse_args(argv)
+    rounds = 2 if args.quick else args.rounds
     euler = build_model(terms="restoring", kinematics="euler")
 
     opti, build_plain = plain_opti(euler)
@@ -150,10 +255,10 @@ def main(argv: list[str] | None = None) -> int:
             paths[f"uv_casadi {label}, {which} target, cold"] = solve(planner, target, "")
             paths[f"uv_casadi {label}, {which} target, warm"] = solve(planner, target, "solver")
             paths[f"uv_casadi {label}, {which} target, Newton"] = solve(planner, target, "newton")
-    best = interleaved(paths, args.rounds)
+    best = interleaved(paths, rounds)
 
     t_plain = best["plain Opti (expand), IPOPT"][0]
-    print(f"reference manoeuvre, {N} intervals, one RK4 step each; best of {args.rounds} "
+    print(f"reference manoeuvre, {N} intervals, one RK4 step each; best of {rounds} "
           "interleaved rounds")  # fmt: skip
     print(f"{'path':48s} {'time (ms)':>10s} {'iter':>5s} {'cost (N^2 s)':>13s} {'vs plain':>9s}")
     for name, (sec, it, cost) in best.items():
@@ -172,6 +277,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{first_plain * 1e3:.0f} ms); uv_casadi IPOPT {build_ipopt * 1e3:.0f} ms; "
           f"uv_casadi FATROP compiled {build_fatrop:.1f} s into an empty cache, the same "
           f"structure again (cache hit) {load_fatrop * 1e3:.0f} ms")  # fmt: skip
+    new_vehicle_table({"ipopt": ipopt, "fatrop": fatrop}, no_newton, ref, rounds,
+                      1 if args.quick else min(rounds, 3))  # fmt: skip
     shutil.rmtree(empty_cache, ignore_errors=True)
     return 0
 
