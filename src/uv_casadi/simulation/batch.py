@@ -259,7 +259,7 @@ def simulate_batch(
     numbers = np.asarray(
         model.parametric.derive_numbers.map(p_rows.shape[0])(p_rows.T), dtype=float
     ).T.reshape(p_rows.shape[0], -1)
-    state_out = np.full((batch, n + 1, 12), np.nan)
+    state_out = np.empty((batch, n + 1, 12))  # each case writes its rows; NaN after a failure
     thrust_out = np.empty((batch, n + 1, n_thr))
     status = [STATUS_OK] * batch
     reason = [""] * batch
@@ -286,9 +286,16 @@ def simulate_batch(
         thrust_out[i, n] = rows[-1]
         if euler and abs(math.cos(e0[4])) < EULER_COS_THETA_MIN:
             status[i], reason[i], failure_time[i] = STATUS_SINGULAR, "x0 at theta = +-90 deg", 0.0
+            state_out[i] = np.nan
             return
-        res = rollout.run_numbers(model.model_state(e0), rows, dt, numbers[k_p])
-        states, outs, n_done = res.states, res.euler_states, res.n_done
+        if rollout.is_compiled:  # the C loop writes this case's rows in place
+            states, outs, n_done = rollout.kernel(
+                model.model_state(e0), rows, dt, numbers[k_p], euler_out=state_out[i]
+            )
+        else:
+            res = rollout.run_numbers(model.model_state(e0), rows, dt, numbers[k_p])
+            states, outs, n_done = res.states, res.euler_states, res.n_done
+            state_out[i, : n_done + 1] = outs
         done = n_done
         if euler:
             c = np.cos(states[: n_done + 1, 4])
@@ -304,9 +311,8 @@ def simulate_batch(
             status[i], failure_time[i] = STATUS_NONFINITE, (n_done + 1) * dt
             reason[i] = f"the state became non-finite at t = {(n_done + 1) * dt:.4g} s"
         keep = max(done, 0) + 1
-        out = outs[:keep].copy()
-        out[:, 3:6] = wrap_angle(out[:, 3:6])
-        state_out[i, :keep] = out
+        state_out[i, keep:] = np.nan
+        state_out[i, :keep, 3:6] = wrap_angle(state_out[i, :keep, 3:6])
 
     if workers == 1 or batch == 1 or not rollout.is_compiled:  # the interpreter: one at a time
         for i in range(batch):

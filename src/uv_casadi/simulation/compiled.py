@@ -204,7 +204,10 @@ class CompiledRollout:
         dt: float,
         numbers: np.ndarray | None = None,
         current: np.ndarray | None = None,
+        euler_out: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, int]:
+        """Run ``thrust.shape[0]`` steps; ``euler_out`` (N + 1, 12), C-contiguous, receives
+        the Euler states in place of a new array (the batch runner's rows)."""
         thrust = np.ascontiguousarray(thrust, dtype=float)
         n = thrust.shape[0]
         if thrust.ndim != 2 or thrust.shape[1] != self.n_thrusters:
@@ -230,7 +233,12 @@ class CompiledRollout:
                 cur_arg, cur_at = cur.ctypes.data_as(p), self.current_at
         states = np.empty((n + 1, self.n_states))
         states[0] = state0
-        euler = np.empty((n + 1, 12))
+        if euler_out is not None:
+            if euler_out.shape != (n + 1, 12) or not euler_out.flags.c_contiguous:
+                raise ValueError(f"euler_out must be a C-contiguous ({n + 1}, 12) array")
+            euler = euler_out
+        else:
+            euler = np.empty((n + 1, 12))
         done = self._fn(
             thrust.ctypes.data_as(p), float(dt), n, states.ctypes.data_as(p),
             euler.ctypes.data_as(p), num_arg, cur_arg, cur_at,

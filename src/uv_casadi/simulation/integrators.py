@@ -283,6 +283,11 @@ class Rollout:
         """Whether the compiled C rollout is in use."""
         return self._kernel is not None
 
+    @property
+    def kernel(self) -> Any:
+        """The loaded :class:`~uv_casadi.simulation.compiled.CompiledRollout`, or None."""
+        return self._kernel
+
     def _mapaccum(self, n: int, own_numbers: bool) -> ca.Function:
         if own_numbers:  # the model's own numbers folded in: fewer operations to interpret
             return self._bound_mapaccum(n)
