@@ -27,7 +27,7 @@ from ..model.vehicle import EULER_STATE_NAMES, VehicleModel
 from ..validation import check_instance, check_integer, check_memory, check_number, check_vector
 from .integrators import ButcherTableau, make_rollout
 from .results import Trajectory, thrust_names, wrap_angle
-from .runner import steps_for
+from .runner import singular_row, steps_for
 
 __all__ = ["BatchResult", "simulate_batch"]
 
@@ -297,16 +297,10 @@ def simulate_batch(
             states, outs, n_done = res.states, res.euler_states, res.n_done
             state_out[i, : n_done + 1] = outs
         done = n_done
-        if euler:
-            c = np.cos(states[: n_done + 1, 4])
-            near = np.abs(c) < EULER_COS_THETA_MIN
-            near[1:] |= np.sign(c[1:]) != np.sign(c[:-1])
-            bad = np.nonzero(near)[0]
-            if bad.size:
-                k = int(bad[0])
-                done = k - 1
-                status[i], failure_time[i] = STATUS_SINGULAR, k * dt
-                reason[i] = f"Euler kinematics singular: |theta| near 90 deg at t = {k * dt:.4g} s"
+        if euler and (k := singular_row(states[: n_done + 1, 4])) is not None:
+            done = k - 1
+            status[i], failure_time[i] = STATUS_SINGULAR, k * dt
+            reason[i] = f"Euler kinematics singular: |theta| near 90 deg at t = {k * dt:.4g} s"
         if status[i] == STATUS_OK and n_done < n:
             status[i], failure_time[i] = STATUS_NONFINITE, (n_done + 1) * dt
             reason[i] = f"the state became non-finite at t = {(n_done + 1) * dt:.4g} s"

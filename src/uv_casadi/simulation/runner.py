@@ -241,22 +241,9 @@ def simulate(
 
     failure: SimulationError | None = None
     if euler:
-        # refuse near the singularity, and wherever a step jumped across it
-        # (cos(theta) changes sign: theta passed +-90 deg between grid points)
-        cos_theta = np.cos(states[:, 4])
-        near = np.abs(cos_theta) < EULER_COS_THETA_MIN
-        near[1:] |= np.sign(cos_theta[1:]) != np.sign(cos_theta[:-1])
-        bad = np.nonzero(near)[0]
-        if bad.size:
-            k = int(bad[0])
-            failure = EulerSingularityError(
-                "Euler-angle kinematics (eq. 6) are singular at theta = +-90 deg: "
-                f"|theta| reached {math.degrees(abs(states[k, 4])):.2f} deg at t = {k * dt:.4g} s; "
-                "use kinematics='quaternion'",
-                time=k * dt,
-                step=k,
-            )
-            n_done = k - 1
+        failure = euler_singularity(states[:, 4], dt)
+        if failure is not None:
+            n_done = failure.step - 1
     if failure is None and n_done < n:
         failure = NonFiniteStateError(
             f"the state became non-finite at t = {(n_done + 1) * dt:.4g} s "
@@ -372,20 +359,9 @@ def simulate_chunks(
         first = 0 if k0 == 0 else 1  # a later piece starts after the previous one's last row
         failure: SimulationError | None = None
         if euler:
-            cos_theta = np.cos(states[:, 4])
-            near = np.abs(cos_theta) < EULER_COS_THETA_MIN
-            near[1:] |= np.sign(cos_theta[1:]) != np.sign(cos_theta[:-1])
-            bad = np.nonzero(near)[0]
-            if bad.size:
-                k = int(bad[0])
-                failure = EulerSingularityError(
-                    "Euler-angle kinematics (eq. 6) are singular at theta = +-90 deg: "
-                    f"|theta| reached {math.degrees(abs(states[k, 4])):.2f} deg at "
-                    f"t = {(k0 + k) * dt:.4g} s; use kinematics='quaternion'",
-                    time=(k0 + k) * dt,
-                    step=k0 + k,
-                )
-                n_done = k - 1
+            failure = euler_singularity(states[:, 4], dt, k0)
+            if failure is not None:
+                n_done = failure.step - k0 - 1
         if failure is None and n_done < k1 - k0:
             failure = NonFiniteStateError(
                 f"the state became non-finite at t = {(k0 + n_done + 1) * dt:.4g} s "
@@ -417,6 +393,34 @@ def simulate_chunks(
         yield piece
         state = states[-1]
         k0 = k1
+
+
+def singular_row(pitch: np.ndarray) -> int | None:
+    """The first row where Euler kinematics are refused, or None.
+
+    Near the singularity (|cos theta| < :data:`EULER_COS_THETA_MIN`), and
+    wherever a step jumped across it (cos theta changes sign: theta passed
+    +-90 deg between grid points).
+    """
+    cos_theta = np.cos(pitch)
+    near = np.abs(cos_theta) < EULER_COS_THETA_MIN
+    near[1:] |= np.sign(cos_theta[1:]) != np.sign(cos_theta[:-1])
+    bad = np.nonzero(near)[0]
+    return int(bad[0]) if bad.size else None
+
+
+def euler_singularity(pitch: np.ndarray, dt: float, k0: int = 0) -> EulerSingularityError | None:
+    """The error for a run whose pitch angles (rows from step ``k0``) reach the singularity."""
+    k = singular_row(pitch)
+    if k is None:
+        return None
+    return EulerSingularityError(
+        "Euler-angle kinematics (eq. 6) are singular at theta = +-90 deg: "
+        f"|theta| reached {math.degrees(abs(pitch[k])):.2f} deg at t = {(k0 + k) * dt:.4g} s; "
+        "use kinematics='quaternion'",
+        time=(k0 + k) * dt,
+        step=k0 + k,
+    )
 
 
 def _check_run_memory(model: VehicleModel, n: int, argument: str) -> None:
