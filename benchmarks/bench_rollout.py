@@ -197,7 +197,7 @@ def runtime_parameters(repeats: int, compile_repeats: int) -> None:
             t0 = time.perf_counter()
             const(s0, thrust, DT)
             t1 = time.perf_counter()
-            roll._kernel(s0, thrust, DT, numbers)  # the same C loop, run-time numbers
+            roll.kernel(s0, thrust, DT, numbers)  # the same C loop, run-time numbers
             t2 = time.perf_counter()
             tc.append(t1 - t0)
             tp.append(t2 - t1)

@@ -213,6 +213,11 @@ class DerivedNumbers:
         except KeyError:
             raise AttributeError(name) from None
 
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The derived quantities, in the order of the numbers vector."""
+        return tuple(self._slices)
+
     def slice_of(self, name: str) -> slice:
         """Where a quantity's non-zeros sit in the numbers vector."""
         return self._slices[name]

@@ -577,7 +577,7 @@ class VehicleModel:
     def derived_numbers(self) -> Any:
         """The derived quantities as numbers (DM), by name (``.mass_inv``, ``.arm``, ...)."""
         d = self.parametric.derived
-        values = {name: ca.DM(d.value(name, self.numbers)) for name in d._slices}
+        values = {name: ca.DM(d.value(name, self.numbers)) for name in d.names}
         return _Namespace(values)
 
     @cached_property
