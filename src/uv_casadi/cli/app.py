@@ -19,7 +19,7 @@ import sys
 from collections.abc import Sequence
 
 from ..errors import InputError, SimulationError
-from . import cases, linearize, params, plan, simulate
+from . import cases, linearize, params, plan, simulate, sweep
 from .common import (
     EXIT_INPUT,
     EXIT_INTERRUPTED,
@@ -40,6 +40,7 @@ COMMANDS: dict[str, Command] = {
     "linearize": linearize.COMMAND,
     "plan": plan.COMMAND,
     "params": params.COMMAND,
+    "sweep": sweep.COMMAND,
 }
 """The subcommands, by name, as the parser declares them."""
 

@@ -285,6 +285,20 @@ def _params(cmd: CommandFlags) -> None:
     )
 
 
+def _sweep(cmd: CommandFlags) -> None:
+    cmd.parser.add_argument("study", metavar="STUDY", help="the study file (TOML, docs/studies.md)")
+    cmd.value("--out", required=True, help="the results file, one row per case (Parquet)")
+    cmd.value(
+        "--scheduler",
+        help="threads (default: this process, every core), processes, or a Dask scheduler "
+        "tcp://HOST:PORT (needs the cluster extra)",
+    )
+    cmd.value("--workers", help="threads or processes (default: the cores)")
+    cmd.switch("--resume", help="keep the chunks a stopped run of this study finished")
+    cmd.switch("--quiet", help="no progress bar on stderr")
+    _json_option(cmd)
+
+
 _SUBCOMMANDS = {
     "simulate": (
         _simulate,
@@ -321,6 +335,13 @@ _SUBCOMMANDS = {
         "the same vehicle as the vector p of its numbers, in the order of "
         "uv_casadi.model.parameter_layout: p is the run-time input of every model Function, "
         "so one compiled model serves every vehicle (VehicleParams.to_vector / from_vector).",
+    ),
+    "sweep": (
+        _sweep,
+        "run a study file's cases (Monte Carlo, grids) to a Parquet file",
+        "Run every case of a study file (TOML: what varies, how, what to record; "
+        "docs/studies.md) in chunks on this machine or a Dask cluster, one Parquet row per "
+        "case, each chunk written as it finishes; --resume continues a stopped sweep.",
     ),
 }
 

@@ -29,7 +29,7 @@ from .integrators import ButcherTableau, make_rollout
 from .results import Trajectory, thrust_names, wrap_angle
 from .runner import singular_row, steps_for
 
-__all__ = ["BatchResult", "simulate_batch"]
+__all__ = ["BatchResult", "check_parameter_rows", "simulate_batch"]
 
 STATUS_OK = "ok"
 STATUS_NONFINITE = "nonfinite"
@@ -136,6 +136,58 @@ class BatchResult:
         data["status"] = (("case",), np.array(self.status))
         data["failure_time"] = (("case",), self.failure_time)
         return xr.Dataset(data, coords=coords, attrs={"model": str(self.meta.get("model"))})
+
+
+STRUCTURAL_KEYS = (
+    "rigid_body.r_g",
+    "thrusters.thrust_min",
+    "thrusters.thrust_max",
+    "thrusters.directions",
+    "thrusters.time_constant",
+)
+"""The entries of ``p`` that :meth:`~uv_casadi.model.vehicle.ParametricModel.check` compares
+with the model's structure."""
+
+
+def check_parameter_rows(model: VehicleModel, p_rows: np.ndarray, name: str = "params") -> None:
+    """Check every row of ``p_rows`` as ``model.parametric.check`` would, vectorised.
+
+    NaN and misplaced infinities are found over the whole array at once; the
+    structure (centre of gravity at the origin or not, saturation, axial
+    thrusters, thrust lag) is checked once per distinct row of its entries.
+
+    Parameters
+    ----------
+    model : VehicleModel
+    p_rows : array (B, P)
+    name : str
+        The argument's name; a bad row ``i`` is named ``name[i]`` (``name`` when B = 1).
+
+    Raises
+    ------
+    InputError
+        Naming the first bad row.
+    """
+    layout = model.parametric.layout
+    rows = np.asarray(p_rows, dtype=float)
+    if rows.ndim != 2 or rows.shape[1] != layout.size:
+        raise InputError(name, f"must have shape (B, {layout.size}), got {rows.shape}")
+    b = rows.shape[0]
+
+    def row_name(i: int) -> str:
+        return f"{name}[{i}]" if b > 1 else name
+
+    bounded = np.zeros(layout.size, dtype=bool)
+    for key in ("thrusters.thrust_min", "thrusters.thrust_max"):
+        bounded[layout.entry(key).slice] = True
+    bad = np.isnan(rows) | (np.isinf(rows) & ~bounded)
+    if bad.any():
+        i = int(np.argmax(bad.any(axis=1)))
+        model.parametric.check(rows[i], row_name(i))  # raises, in its words
+    cols = np.concatenate([np.arange(layout.size)[layout.entry(k).slice] for k in STRUCTURAL_KEYS])
+    _, first = np.unique(rows[:, cols], axis=0, return_index=True)
+    for i in np.sort(first):
+        model.parametric.check(rows[i], row_name(int(i)))
 
 
 def simulate_batch(
@@ -252,8 +304,7 @@ def simulate_batch(
         8.0 * batch * (n + 1) * (12 + n_thr) + 8.0 * workers * (n + 1) * (model.n_states + 12),
         f"{batch} cases of {n} steps",
     )
-    for i in range(p_rows.shape[0]):
-        model.parametric.check(p_rows[i], f"params[{i}]" if p_rows.shape[0] > 1 else "params")
+    check_parameter_rows(model, p_rows, "params")
 
     rollout = make_rollout(model, method, compiled)
     numbers = np.asarray(

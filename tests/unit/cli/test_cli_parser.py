@@ -11,7 +11,11 @@ from uv_casadi.cli.parser import build_command_line, join_negative_values
 from .cli_run import assert_bad_input, assert_json_error, run
 
 COMMAND_LINE = build_command_line()
-REQUIRED = {"simulate": ["--thrust", "1,2,3,4"], "plan": ["--target", "1,0,0,0,0,0"]}
+REQUIRED = {
+    "simulate": ["--thrust", "1,2,3,4"],
+    "plan": ["--target", "1,0,0,0,0,0"],
+    "sweep": ["study.toml", "--out", "results.parquet"],
+}
 
 
 def _required(command: str, option: str) -> list[str]:
@@ -23,7 +27,9 @@ def _required(command: str, option: str) -> list[str]:
 
 
 def test_every_command_has_its_value_flags() -> None:
-    assert set(COMMAND_LINE.commands) == {"simulate", "cases", "linearize", "plan", "params"}
+    assert set(COMMAND_LINE.commands) == {
+        "simulate", "cases", "linearize", "plan", "params", "sweep",
+    }  # fmt: skip
     assert {"--thrust", "--x0", "--dt", "--current"} <= COMMAND_LINE.commands[
         "simulate"
     ].value_options
