@@ -1,6 +1,6 @@
 """The continuous-time 6-DOF model, built symbolically in CasADi (SX).
 
-Fossen's vector form (ERRATA.md points 3-6)::
+Fossen's vector form (docs/theory.md, corrections 3-6)::
 
     eta_dot = J(eta) nu                                  (eqs. 4, 19)
     M nu_dot = T f - sum of the terms switched on        (eqs. 7, 17, 18)
@@ -62,7 +62,7 @@ KINEMATICS: tuple[str, ...] = ("euler", "quaternion")
 
 
 def restoring_vector(params: VehicleParams | Any, rotation: Any) -> Any:
-    """Restoring forces g(eta) (left-hand side), Fossen 2021 eq. 4.6; ERRATA.md point 4.
+    """Restoring forces g(eta) (left-hand side), Fossen 2021 eq. 4.6; docs/theory.md, correction 4.
 
     ``g = -[f_g + f_b; r_g x f_g + r_b x f_b]`` with the weight
     ``f_g = R^T [0, 0, W]`` and buoyancy ``f_b = -R^T [0, 0, B]`` in the body
@@ -171,14 +171,14 @@ TERMS: dict[str, str] = {
 # water as it would in still water (tests/unit/model/test_current.py).  Without it the body
 # velocity turns with the hull (as in the paper's eq. 18), which no uniform current can
 # leave invariant: a hull turning in a current then slides sideways through the water.
-"""Model terms by name, each switchable on its own (DESIGN.md, "Model terms")."""
+"""Model terms by name, each switchable on its own (docs/model.md, "Model terms")."""
 
 PRESETS: dict[str, tuple[str, ...]] = {
     "ideal": (),
     "restoring": ("restoring",),
     "full": ("restoring", "added_mass", "coriolis", "damping", "current"),
 }
-"""Named combinations of terms (see DESIGN.md, "Model terms")."""
+"""Named combinations of terms (see docs/model.md, "Model terms")."""
 
 
 def resolve_terms(terms: str | Sequence[str]) -> tuple[str | None, tuple[str, ...]]:
