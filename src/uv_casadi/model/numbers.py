@@ -96,7 +96,7 @@ def _rigid_body_mass(n: VehicleNumbers, cg_at_origin: bool) -> Any:
     """M_RB about the body origin (Fossen 2021 eq. 3.44); diagonal when the CG is there.
 
     ``[[m I, -m S(r_g)], [m S(r_g), I_g - m S(r_g)^2]]``; diag(m, m, m, Ixx,
-    Iyy, Izz) for the CG at the origin (ERRATA.md point 6, eq. 20).
+    Iyy, Izz) for the CG at the origin (docs/theory.md, correction 6; eq. 20).
     """
     m = n["rigid_body.mass"]
     inertia = ca.vertcat(n["rigid_body.Ixx"], n["rigid_body.Iyy"], n["rigid_body.Izz"])
