@@ -74,7 +74,7 @@ def rotation_from_euler(phi: Expr, theta: Expr, psi: Expr) -> Expr:
     """Rotation body -> NED, R = Rz(psi) Ry(theta) Rx(phi) (eq. 5, J1).
 
     The paper's print of eq. 5 swaps phi and theta in four entries
-    (ERRATA.md point 1); this is Fossen's matrix, orthogonal with det 1.
+    (docs/theory.md, correction 1); this is Fossen's matrix, orthogonal with det 1.
 
     Parameters
     ----------
@@ -98,7 +98,7 @@ def rotation_from_euler(phi: Expr, theta: Expr, psi: Expr) -> Expr:
 def euler_rate_matrix(phi: Expr, theta: Expr) -> Expr:
     """Euler-angle rate matrix T(Theta), Theta_dot = T omega (eq. 6, J2).
 
-    Singular at theta = +-pi/2 (the 1/cos(theta) entries), ERRATA.md point 2.
+    Singular at theta = +-pi/2 (the 1/cos(theta) entries), docs/theory.md, correction 2.
 
     Parameters
     ----------
