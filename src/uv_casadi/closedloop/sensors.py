@@ -12,7 +12,7 @@ r]`` (NED, body x forward, z down; nu is the velocity over ground)::
     dvl       [u, v, w] + omega x r_s             velocity over ground at the DVL, body axes (m/s)
     state     the 12-vector itself                "perfect": the true state, no noise
 
-with ``R`` the body-to-NED rotation (ERRATA.md point 1) and ``r_s`` the
+with ``R`` the body-to-NED rotation (docs/theory.md, correction 1) and ``r_s`` the
 sensor's lever arm (body frame, m, from the centre of gravity).  A sample is
 ``h(x) + e`` with ``e`` Gaussian of the sensor's standard deviations, angles
 wrapped to (-pi, pi]; it is missing with the sensor's drop-out probability.
