@@ -1,7 +1,8 @@
 """Vehicle parameter files (TOML): write the complete file, read one back.
 
 ``uv-casadi params`` prints :func:`params_to_toml` of the default vehicle;
-``--params FILE`` and :func:`load_params` read such a file.  Keys left out
+``--params FILE`` and :func:`load_params` read such a file, or one shipped
+with the package by its name (:data:`SHIPPED`: ``--params remus100``).  Keys left out
 take the paper's defaults; an unknown table or key, a wrong type or a
 non-physical value is an :class:`~uv_casadi.errors.InputError` that names the
 key, e.g. ``[rigid_body].mass``.
@@ -15,13 +16,22 @@ import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
 from .params import ThrusterLayout, VehicleParams
 
-__all__ = ["load_params", "params_from_toml", "params_to_toml"]
+__all__ = ["SHIPPED", "load_params", "params_from_toml", "params_to_toml", "shipped_params"]
+
+SHIPPED: dict[str, str] = {
+    "remus100": "REMUS 100, hull only, after Prestero 2001 (Myring profile, strip-theory "
+    "added mass)",
+    "remus100_pvs": "REMUS 100 as Fossen's Python Vehicle Simulator sets it up (a spheroid "
+    "of 1.6 m by 0.19 m)",
+}
+"""The parameter files shipped with the package (``uv_casadi/data/NAME.toml``), by name."""
 
 
 @dataclass(frozen=True)
@@ -59,7 +69,8 @@ SCHEMA: tuple[_Key, ...] = (
     _Key("thrusters", "gain", "thrust_gain", "vecn", "-, delivered = gain x commanded + offset"),
     _Key("thrusters", "offset", "thrust_offset", "vecn", "N, per thruster"),
     _Key("hydrodynamics", "added_mass", "added_mass", "estimate6",
-         'kg, kg, kg, kg m^2 x3: diag of M_A, or "spheroid" (Lamb k-factors)'),
+         'kg, kg, kg, kg m^2 x3: diag of M_A, or "spheroid" (Lamb k-factors) or "strip" '
+         "(strip theory over [hull])"),
     _Key("hydrodynamics", "cd_axial", "cd_axial", "float", "-, axial drag on pi r^2"),
     _Key("hydrodynamics", "cd_crossflow", "cd_crossflow", "float",
          "-, cross-flow drag of the section (Hoerner)"),
@@ -71,10 +82,22 @@ SCHEMA: tuple[_Key, ...] = (
     _Key("hydrodynamics", "x_body_lift", "x_body_lift", "xlift",
          "m from the CG, body-lift centre of pressure; default -0.15 L"),
     _Key("environment", "current", "current", "vec3", "m/s, constant current, NED"),
+    _Key("hull", "nose_length", "nose_length", "float",
+         "m, Myring nose length a before its offset; 0 = flat (a cylinder)"),
+    _Key("hull", "tail_length", "tail_length", "float",
+         "m, Myring tail length c before its offset"),
+    _Key("hull", "nose_offset", "nose_offset", "float", "m, cut off the nose tip (0 <= . < a)"),
+    _Key("hull", "tail_offset", "tail_offset", "float", "m, cut off the tail tip (0 <= . < c)"),
+    _Key("hull", "nose_shape", "nose_shape", "float", "-, Myring n: 2 = elliptical nose"),
+    _Key("hull", "tail_angle", "tail_angle", "float",
+         "rad, Myring theta, tail half-angle at its uncut tip"),
 )  # fmt: skip
-TABLES = ("rigid_body", "geometry", "hydrostatics", "thrusters", "hydrodynamics", "environment")
+TABLES = (
+    "rigid_body", "geometry", "hull", "hydrostatics", "thrusters", "hydrodynamics", "environment",
+)  # fmt: skip
 _BY_NAME = {(k.table, k.key): k for k in SCHEMA}
 _ESTIMATE_WORD = {"added_mass": "spheroid", "damping_linear": "default"}
+_ESTIMATE_WORDS = {"added_mass": ("spheroid", "strip"), "damping_linear": ("default",)}
 
 
 def _fmt(value: float) -> str:
@@ -128,10 +151,11 @@ def params_to_toml(params: VehicleParams | None = None) -> str:
                     continue
                 text = _fmt_list(value)
             elif k.kind == "estimate6":
-                if value is None:
+                if value is None or isinstance(value, str):
+                    word = _ESTIMATE_WORD[k.key] if value is None else value
                     resolved = p.added_mass_diagonal if k.key == "added_mass" else p.linear_damping
                     lines.append(
-                        f'{k.key} = "{_ESTIMATE_WORD[k.key]}"  # {k.comment}; now '
+                        f'{k.key} = "{word}"  # {k.comment}; now '
                         + ", ".join(f"{v:.6g}" for v in resolved)
                     )
                     continue
@@ -258,18 +282,40 @@ def _convert(spec: _Key, name: str, value: Any) -> Any:
             return None
         return _number(name, value)
     if spec.kind == "estimate6":
+        words = _ESTIMATE_WORDS[spec.field]
         if value == _ESTIMATE_WORD[spec.field]:
             return None
+        if isinstance(value, str) and value in words:
+            return value
         if isinstance(value, str):
-            raise InputError(
-                name, f'must be 6 numbers or "{_ESTIMATE_WORD[spec.field]}", got {value!r}'
-            )
+            quoted = " or ".join(f'"{w}"' for w in words)
+            raise InputError(name, f"must be 6 numbers or {quoted}, got {value!r}")
         return _numbers(name, value, 6)
     raise AssertionError(spec.kind)  # pragma: no cover
 
 
+def shipped_params(name: str) -> VehicleParams:
+    """A parameter file shipped with the package, by name (see :data:`SHIPPED`).
+
+    Raises
+    ------
+    InputError
+        On a name not in :data:`SHIPPED`, naming them.
+    """
+    if not isinstance(name, str) or name not in SHIPPED:
+        raise InputError("name", f"must be one of {', '.join(SHIPPED)}, got {name!r}")
+    text = resources.files("uv_casadi").joinpath("data", f"{name}.toml").read_text("utf-8")
+    return params_from_toml(text, f"{name} (shipped with uv_casadi)")
+
+
 def load_params(path: str | os.PathLike[str]) -> VehicleParams:
     """Read a TOML parameter file (as ``uv-casadi params`` prints) into VehicleParams.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file; or the name of one shipped with the package (:data:`SHIPPED`,
+        ``"remus100"``) where no file of that name exists.
 
     Raises
     ------
@@ -279,10 +325,15 @@ def load_params(path: str | os.PathLike[str]) -> VehicleParams:
         names the key.
     """
     p = Path(path)
+    if isinstance(path, str) and path in SHIPPED and not p.exists():
+        return shipped_params(path)
     try:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
-        raise InputError("path", f"{p}: cannot read it ({exc.strerror or exc})") from None
+        hint = ""
+        if not p.exists() and not p.suffix:
+            hint = f"; the parameter files shipped by name are {', '.join(SHIPPED)}"
+        raise InputError("path", f"{p}: cannot read it ({exc.strerror or exc}){hint}") from None
     except UnicodeDecodeError as exc:
         raise InputError(
             "path", f"{p}: is not a text file (byte {exc.start} is not UTF-8)"

@@ -39,7 +39,10 @@ from .hydrodynamics import (
     CD_CROSSFLOW_DEFAULT,
     CL_BODY_DEFAULT,
     ROLL_DAMPING_RATIO_DEFAULT,
+    MyringHull,
+    check_myring,
     spheroid_added_mass,
+    strip_added_mass,
 )
 
 __all__ = ["ThrusterLayout", "VehicleParams", "paper_thruster_layout"]
@@ -162,6 +165,9 @@ _UNITS = {
     "h_cb": "m", "h_thruster": "m", "thruster_time_constant": "s",
 }  # fmt: skip
 _NON_NEGATIVE = ("r1", "r2", "d", "h_cb", "h_thruster")
+_HULL = ("nose_length", "tail_length", "nose_offset", "tail_offset", "nose_shape", "tail_angle")
+ADDED_MASS_ESTIMATES = ("spheroid", "strip")
+"""The words ``added_mass`` takes for an estimate (``None`` is ``"spheroid"``)."""
 
 
 @dataclass(frozen=True)
@@ -221,11 +227,16 @@ class VehicleParams:
         delivered thrust, ``gain * commanded + offset``, applied before the
         saturation and the lag.  A single number applies to every thruster.
         Defaults 1 and 0 (the thrusters deliver what is commanded).
-    added_mass : 6 floats or None
+    added_mass : 6 floats, "spheroid", "strip" or None
         Diagonal of the added-mass matrix M_A = -diag(X_udot, Y_vdot, Z_wdot,
-        K_pdot, M_qdot, N_rdot) (kg, kg m^2).  ``None`` (default): the prolate
-        spheroid of the hull's length and diameter, Lamb's k-factors
-        (:func:`uv_casadi.hydrodynamics.spheroid_added_mass`).
+        K_pdot, M_qdot, N_rdot) (kg, kg m^2), or the estimate that gives it:
+        ``"spheroid"`` (``None``, the default), the prolate spheroid of the
+        hull's length and diameter, Lamb's k-factors
+        (:func:`uv_casadi.model.hydrodynamics.spheroid_added_mass`);
+        ``"strip"``, strip theory over the hull's profile (:attr:`hull`,
+        :func:`uv_casadi.model.hydrodynamics.strip_added_mass`).  Either is
+        resolved into numbers (:attr:`added_mass_diagonal`, the vector ``p``):
+        the choice is no structure of the model.
     cd_axial : float
         Axial drag coefficient on the frontal area pi r^2 (-); default 0.3,
         see :data:`uv_casadi.hydrodynamics.CD_AXIAL_DEFAULT`.
@@ -250,6 +261,16 @@ class VehicleParams:
     current : 3 floats
         Constant, irrotational ocean current in NED (m/s), north, east, down;
         acts through the ``current`` term.  Default (0, 0, 0).
+    nose_length, tail_length, nose_offset, tail_offset : float
+        The hull's Myring profile (m): nose and tail lengths a and c before
+        their offsets, and how much of each is cut off (see
+        :class:`uv_casadi.model.hydrodynamics.MyringHull`).  Default 0: the
+        cylinder of ``length`` and ``hull_radius``.  Used by the ``"strip"``
+        added mass (the cross-flow drag integrates the cylinder).
+    nose_shape : float
+        Myring's n (> 0); default 2, an elliptical nose.
+    tail_angle : float
+        Myring's theta (rad), the tail's half-angle at its uncut tip; default 0.
 
     Raises
     ------
@@ -280,7 +301,7 @@ class VehicleParams:
     thruster_time_constant: float = 0.0
     thrust_gain: float | tuple[float, ...] = 1.0
     thrust_offset: float | tuple[float, ...] = 0.0
-    added_mass: tuple[float, ...] | None = None
+    added_mass: tuple[float, ...] | str | None = None
     cd_axial: float = CD_AXIAL_DEFAULT
     cd_crossflow: float = CD_CROSSFLOW_DEFAULT
     damping_linear: tuple[float, ...] | None = None
@@ -288,6 +309,12 @@ class VehicleParams:
     cl_body: float = CL_BODY_DEFAULT
     x_body_lift: float | None = None
     current: Vector3 = (0.0, 0.0, 0.0)
+    nose_length: float = 0.0
+    tail_length: float = 0.0
+    nose_offset: float = 0.0
+    tail_offset: float = 0.0
+    nose_shape: float = 2.0
+    tail_angle: float = 0.0
 
     def __post_init__(self) -> None:
         for name in _POSITIVE + _NON_NEGATIVE:
@@ -321,9 +348,27 @@ class VehicleParams:
                 f"strip estimates are a prolate spheroid's), got {self.hull_radius:g} m for a "
                 f"length of {self.length:g} m",
             )
+        for name in _HULL:
+            value = check_number(f"VehicleParams.{name}", getattr(self, name),
+                                 unit="rad" if name == "tail_angle" else "m")  # fmt: skip
+            object.__setattr__(self, name, value)
+        check_myring(
+            self.length, 2 * self.hull_radius, self.nose_length, self.tail_length,
+            self.nose_offset, self.tail_offset, self.nose_shape, self.tail_angle,
+            prefix="VehicleParams.",
+        )  # fmt: skip
+        if isinstance(self.added_mass, str):
+            if self.added_mass not in ADDED_MASS_ESTIMATES:
+                raise InputError(
+                    "VehicleParams.added_mass",
+                    f"must be 6 numbers or one of {', '.join(map(repr, ADDED_MASS_ESTIMATES))}, "
+                    f"got {self.added_mass!r}",
+                )
+            if self.added_mass == "spheroid":
+                object.__setattr__(self, "added_mass", None)  # the default, however written
         for name in ("added_mass", "damping_linear"):
             value = getattr(self, name)
-            if value is not None:
+            if value is not None and not isinstance(value, str):
                 object.__setattr__(self, name, _as_vector(f"VehicleParams.{name}", value, 6))
         object.__setattr__(self, "current", _as_vector3("VehicleParams.current", self.current))
         n_thr = self.thruster_layout.n_thrusters
@@ -400,11 +445,29 @@ class VehicleParams:
         return lo.astype(float), hi.astype(float)
 
     @functools.cached_property
+    def hull(self) -> MyringHull:
+        """The hull's profile: ``length``, ``2 hull_radius`` and the Myring fields."""
+        return MyringHull(
+            self.length, 2 * self.hull_radius, self.nose_length, self.tail_length,
+            self.nose_offset, self.tail_offset, self.nose_shape, self.tail_angle,
+        )  # fmt: skip
+
+    @property
+    def added_mass_estimate(self) -> str | None:
+        """``"spheroid"`` or ``"strip"``: the estimate of M_A in use; None for given numbers."""
+        if self.added_mass is None:
+            return "spheroid"
+        return self.added_mass if isinstance(self.added_mass, str) else None
+
+    @functools.cached_property
     def added_mass_diagonal(self) -> np.ndarray:
-        """Diagonal of M_A in use (kg, kg m^2): ``added_mass`` or the spheroid estimate."""
-        if self.added_mass is not None:
-            return np.array(self.added_mass)
-        return spheroid_added_mass(self.length, 2 * self.hull_radius, self.rho)
+        """Diagonal of M_A in use (kg, kg m^2): ``added_mass``, or its estimate."""
+        estimate = self.added_mass_estimate
+        if estimate == "spheroid":
+            return spheroid_added_mass(self.length, 2 * self.hull_radius, self.rho)
+        if estimate == "strip":
+            return strip_added_mass(self.hull, self.rho)
+        return np.array(self.added_mass)
 
     @property
     def axial_drag_coefficient(self) -> float:
@@ -508,6 +571,7 @@ class VehicleParams:
             "thruster_positions": [list(p) for p in layout.positions],
             "thruster_directions": [list(e) for e in layout.directions],
             "added_mass": self.added_mass_diagonal.tolist(),
+            "hull_volume": self.hull.volume,
             "damping_linear": self.linear_damping.tolist(),
         }
         return out
