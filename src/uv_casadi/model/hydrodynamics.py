@@ -4,7 +4,7 @@ The paper defers hydrodynamics to a later publication; these are the
 standard first estimates of Fossen (2021) for a slender body of revolution.
 
 Added mass
-    The hull (ERRATA.md point 7: a cylinder of length L = 1.2 m and radius
+    The hull (docs/theory.md, correction 7: a cylinder of length L = 1.2 m and radius
     0.1 m) is represented by the prolate spheroid of the same length and
     diameter, semi-axes a = L/2 and b = D/2, whose potential-flow added mass
     is known in closed form through Lamb's k-factors (Lamb, *Hydrodynamics*,
