@@ -51,7 +51,7 @@ SCHEMA: tuple[_Key, ...] = (
     _Key("rigid_body", "r_g", "r_g", "vec3", "m, centre of gravity in the body frame"),
     _Key("geometry", "length", "length", "float", "m, hull length l, eq. 21"),
     _Key("geometry", "hull_radius", "hull_radius", "float",
-         "m, hull radius (reproduces the inertias; ERRATA.md point 7)"),
+         "m, hull radius (reproduces the inertias; docs/theory.md, correction 7)"),
     _Key("geometry", "r1", "r1", "float", "m, printed by the paper, undefined, unused"),
     _Key("geometry", "r2", "r2", "float", "m, printed by the paper, undefined, unused"),
     _Key("hydrostatics", "g", "g", "float", "m/s^2"),
@@ -121,7 +121,7 @@ def params_to_toml(params: VehicleParams | None = None) -> str:
     p = VehicleParams() if params is None else params
     lines = [
         "# uv_casadi vehicle parameters, SI units (kg, m, N, s, rad).",
-        "# Keys left out take the defaults: the seed paper's vehicle (eq. 21, ERRATA.md).",
+        "# Keys left out take the defaults: the seed paper's vehicle (eq. 21, docs/theory.md).",
     ]
     for table in TABLES:
         lines += ["", f"[{table}]"]
