@@ -1,7 +1,7 @@
 """Vehicle parameters: one frozen object, the paper's vehicle by default.
 
 The defaults are the numbers of eq. 21 of the seed paper, read through
-``ERRATA.md`` point 7:
+correction 7 of ``docs/theory.md``:
 
 * the stated inertias are taken as given; they are exactly those of a solid
   cylinder of radius 100 mm and length 1.2 m, which is the hull used for
@@ -131,7 +131,7 @@ class ThrusterLayout:
 def paper_thruster_layout(d: float, h: float, x: float = 0.0) -> ThrusterLayout:
     """The paper's "x" layout of four stern thrusters, all pushing along +x.
 
-    Positions (ERRATA.md point 8), numbering f1..f4 = upper port, upper
+    Positions (docs/theory.md, correction 8), numbering f1..f4 = upper port, upper
     starboard, lower starboard, lower port::
 
         f1: (x, -d, -d - h/2)   f2: (x, d, -d - h/2)
@@ -181,12 +181,12 @@ class VehicleParams:
     Ixx, Iyy, Izz : float
         Principal moments of inertia about the centre of gravity (kg m^2).
         Paper eq. 21: 0.143, 3.504, 3.504 (those of a solid cylinder of radius
-        0.1 m and length 1.2 m; ERRATA.md point 7).
+        0.1 m and length 1.2 m; docs/theory.md, correction 7).
     length : float
         Hull length l (m).  Paper eq. 21: 1.2.
     hull_radius : float
         Hull radius (m) for hydrodynamic estimates.  Not printed by the paper;
-        0.1 m is the radius that reproduces its inertias (ERRATA.md point 7).
+        0.1 m is the radius that reproduces its inertias (docs/theory.md, correction 7).
     r1, r2 : float
         Printed by the paper (60 mm each) without a definition; recorded,
         unused.
