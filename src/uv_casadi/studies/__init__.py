@@ -13,6 +13,7 @@ running a sweep needs pandas and pyarrow (and dask.distributed on Dask):
 
 from __future__ import annotations
 
+from .plots import plot_final_pose, plot_sensitivity
 from .run import ChunkTask, SweepResult, TextProgress, open_trajectories, run_chunk, run_study
 from .study import (
     DISTRIBUTIONS,
@@ -40,6 +41,8 @@ __all__ = [
     "load_study",
     "open_trajectories",
     "parse_study",
+    "plot_final_pose",
+    "plot_sensitivity",
     "run_chunk",
     "run_study",
 ]
