@@ -80,10 +80,11 @@ class CommandFlags:
 
 
 def _looks_negative(token: str) -> bool:
-    """``-5``, ``-5,0,0``, ``-.5``, ``-inf``, ``-nan``: a value, not a flag."""
+    """``-5``, ``-5,0,0``, ``-.5``, ``-inf``, ``-inf,1,1,1``, ``-nan``: a value, not a flag."""
     if not token.startswith("-"):
         return False
-    return token[1:2].isdigit() or token[1:2] == "." or token.lower() in ("-inf", "-nan")
+    first = token.split(",", 1)[0].lower()
+    return token[1:2].isdigit() or token[1:2] == "." or first in ("-inf", "-infinity", "-nan")
 
 
 def join_negative_values(argv: Sequence[str], value_options: set[str]) -> list[str]:

@@ -118,6 +118,14 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         compiled=args.compiled,
     )
     build_s = time.perf_counter() - t_build
+    # the NLP, its derivatives and solver (with --compiled: C generated, compiled or found
+    # in the cache, and loaded), timed on their own rather than hidden in the first solve
+    t_nlp = time.perf_counter()
+    planner.build()
+    nlp_s = time.perf_counter() - t_nlp
+    timings = {"build_s": build_s, "nlp_s": nlp_s}
+    if args.compiled:
+        timings["compile_s"] = nlp_s
     try:
         result = planner.solve(target, x0=start, obstacles=obstacles, waypoints=waypoints)
     except InfeasibleRequestError as exc:
@@ -156,12 +164,13 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if args.json:
         print_json({**summary, "status": "ok", "command": "plan",
                     **{k: v for k, v in traj.summary().items() if k != "t_final"},
-                    "timings": {"build_s": build_s, "solve_s": result.solve_time},
+                    "timings": {**timings, "solve_s": result.solve_time},
                     "files": written})  # fmt: skip
         return EXIT_OK
     print(
         f"plan: {result.message}; cost {result.cost:.6g}, T = {result.t_final:.4g} s, "
-        f"solve {result.solve_time * 1e3:.0f} ms (build {build_s * 1e3:.0f} ms)"
+        f"solve {result.solve_time * 1e3:.0f} ms (build {build_s * 1e3:.0f} ms, "
+        f"{'NLP compiled' if args.compiled else 'NLP'} {nlp_s * 1e3:.0f} ms)"
     )
     for f in written:
         print(f"wrote {f}")

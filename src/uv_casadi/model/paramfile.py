@@ -96,6 +96,8 @@ TABLES = (
     "rigid_body", "geometry", "hull", "hydrostatics", "thrusters", "hydrodynamics", "environment",
 )  # fmt: skip
 _BY_NAME = {(k.table, k.key): k for k in SCHEMA}
+_FILE_KEY = {f"VehicleParams.{k.field}": f"[{k.table}].{k.key}" for k in SCHEMA}
+"""A field's key in the file, to name it in errors even when the file leaves it out."""
 _ESTIMATE_WORD = {"added_mass": "spheroid", "damping_linear": "default"}
 _ESTIMATE_WORDS = {"added_mass": ("spheroid", "strip"), "damping_linear": ("default",)}
 
@@ -260,8 +262,10 @@ def params_from_toml(text: str, source: str = "<string>") -> VehicleParams:
     try:
         return VehicleParams(**kwargs)
     except InputError as exc:
-        # the field's own error, named by the file's key
-        raise InputError(key_of.get(exc.argument, exc.argument), exc.detail, source=where) from None
+        # the field's own error, named by the file's key (also for a key the file left out,
+        # whose default no longer fits what it set: a hull_radius for a shorter length)
+        name = key_of.get(exc.argument) or _FILE_KEY.get(exc.argument, exc.argument)
+        raise InputError(name, exc.detail, source=where) from None
 
 
 def _convert(spec: _Key, name: str, value: Any) -> Any:

@@ -7,6 +7,11 @@ every field with :mod:`uv_casadi.validation`, so the rest of
 :mod:`uv_casadi.ocp` trusts it.  The options are hashable: :func:`~uv_casadi.ocp.plan`
 keys its planners by them.
 
+A plan's size is checked before anything is built (:func:`check_plan_size`):
+its NLP takes memory and time in proportion to its RK4 steps (intervals x
+substeps), and one that would not fit in memory, or would take hours, is
+refused naming ``intervals`` (or ``substeps``).
+
 Only the thrust limits depend on the vehicle: :meth:`PlanOptions.thrust_limits`
 broadcasts them to the vehicle's thrusters and intersects them with its
 saturation (:attr:`uv_casadi.VehicleParams.thrust_bounds`).
@@ -22,15 +27,76 @@ import numpy as np
 
 from ..errors import InputError
 from ..model.params import VehicleParams
-from ..validation import check_choice, check_instance, check_integer, check_number, check_vector
+from ..validation import (
+    check_choice,
+    check_instance,
+    check_integer,
+    check_memory,
+    check_number,
+    check_vector,
+)
 
-__all__ = ["OBJECTIVES", "SOLVERS", "PlanOptions"]
+__all__ = ["MAX_RK4_STEPS", "OBJECTIVES", "SOLVERS", "PlanOptions", "check_plan_size"]
 
 OBJECTIVES: tuple[str, ...] = ("energy", "time")
 """The objectives: the thrusts' energy (N^2 s, plus a weighted duration with free time), or T."""
 
 SOLVERS: tuple[str, ...] = ("ipopt", "fatrop")
 """The NLP solvers (both bundled with CasADi)."""
+
+
+BYTES_PER_RK4_STEP = 40e3
+"""Memory of one RK4 step of a plan's NLP (bytes): its graph, derivatives and solver.
+
+Measured (peak RSS of ``uv-casadi plan --target 5,0,0,0,0,0``, 4 substeps):
+200 / 800 / 3200 / 12800 intervals take 114 / 167 / 398 / 1489 MB with the
+``restoring`` model (28 KB a step beyond the first 100 MB), 223 MB at 800
+intervals with ``full`` (38 KB a step); the ``full`` model's figure, rounded up."""
+
+BASE_BYTES = 100e6
+"""Memory of a plan before its NLP (bytes): the interpreter, CasADi, IPOPT."""
+
+MAX_RK4_STEPS = 100_000
+"""The most RK4 steps (intervals x substeps) one plan's NLP may have.
+
+Measured: 800 / 3200 / 12800 intervals of 4 steps take 16 / 77 / 538 s to
+build and solve (``restoring``, 2 cores), growing as the 1.4th power of the
+size; 100000 steps would take about 23 min, ``--intervals 100000`` (400000)
+about 2.7 h.  Set it higher here to plan bigger."""
+
+_MEASURED_STEPS, _MEASURED_S, _GROWTH = 51_200, 538.0, 1.4
+
+
+def check_plan_size(intervals: int, substeps: int) -> None:
+    """Refuse, before anything is built, a plan too big for this machine or too slow.
+
+    Parameters
+    ----------
+    intervals, substeps : int
+        The plan's shooting intervals and RK4 steps per interval (validated).
+
+    Raises
+    ------
+    InputError
+        Naming ``intervals`` (``substeps`` when it is the larger factor), with
+        the estimate: memory beyond half of what this machine has available
+        (:func:`uv_casadi.validation.check_memory`), or more than
+        :data:`MAX_RK4_STEPS` steps, with the time they would take.
+    """
+    name = "substeps" if substeps > intervals else "intervals"
+    steps = intervals * substeps
+    what = f"an NLP of {intervals} intervals of {substeps} RK4 steps"
+    check_memory(name, BASE_BYTES + BYTES_PER_RK4_STEP * steps, what)
+    if steps > MAX_RK4_STEPS:
+        seconds = _MEASURED_S * (steps / _MEASURED_STEPS) ** _GROWTH
+        took = f"{seconds / 3600:.2g} h" if seconds >= 3600 else f"{seconds / 60:.2g} min"
+        raise InputError(
+            name,
+            f"asks for {what} ({steps} steps): more than the {MAX_RK4_STEPS} a plan may have, "
+            f"it would take about {took} to build and solve (12800 intervals of 4 steps take "
+            "9 min on 2 cores, and the time grows faster than the size): use fewer intervals "
+            "or substeps",
+        )
 
 
 def _is_sequence(value: Any) -> bool:
@@ -124,6 +190,7 @@ class PlanOptions:
         intervals = check_integer("intervals", self.intervals, minimum=2)
         put("intervals", intervals)
         put("substeps", check_integer("substeps", self.substeps, minimum=1))
+        check_plan_size(intervals, self.substeps)
         for name in ("free_time", "compiled", "warm_newton"):
             check_instance(name, getattr(self, name), bool, "True or False")
         objective = check_choice("objective", self.objective, OBJECTIVES)

@@ -86,3 +86,12 @@ def test_binary_junk_is_named(tmp_path: Path) -> None:
     with pytest.raises(InputError) as info:
         load_params(junk)
     assert info.value.argument == "path" and "not a text file" in info.value.detail
+
+
+def test_a_default_that_no_longer_fits_is_named_by_its_key() -> None:
+    """Issue 13: ``length = 0.2`` leaves the default hull_radius (0.1 m) too big; the message
+    named it ``VehicleParams.hull_radius``, now by the file's key."""
+    with pytest.raises(InputError) as err:
+        params_from_toml("[geometry]\nlength = 0.2\n", "short.toml")
+    assert err.value.argument == "[geometry].hull_radius"
+    assert err.value.source == "params file short.toml"

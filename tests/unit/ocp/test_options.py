@@ -115,3 +115,25 @@ def test_thrust_limits_that_do_not_fit_the_vehicle() -> None:
         PlanOptions(thrust_min=5.0).thrust_limits(VehicleParams(thrust_max=3.5))
     with pytest.raises(InputError, match="thrust_min must not exceed thrust_max"):
         PlanOptions(thrust_min=(0, 0, 0, 50)).thrust_limits(VehicleParams())
+
+
+def test_a_plan_too_big_is_refused_naming_its_larger_factor(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """intervals x substeps RK4 steps: beyond MAX_RK4_STEPS (or this machine's memory), an
+    InputError before anything is built, naming intervals or substeps, whichever is larger."""
+    from uv_casadi.ocp import options as module
+
+    monkeypatch.setattr("uv_casadi.validation.available_memory", lambda: 2**40)
+    assert PlanOptions(intervals=25_000).intervals == 25_000  # 100000 steps: the most
+    with pytest.raises(InputError) as err:
+        PlanOptions(intervals=25_001)
+    assert err.value.argument == "intervals" and str(module.MAX_RK4_STEPS) in err.value.detail
+    with pytest.raises(InputError) as err:
+        PlanOptions(intervals=10, substeps=10_001)
+    assert err.value.argument == "substeps"
+    monkeypatch.setattr("uv_casadi.validation.available_memory", lambda: 2**30)
+    with pytest.raises(InputError) as err:
+        PlanOptions(intervals=10_000)  # 40000 steps, about 1.7 GB: more than half of 1 GiB
+    assert err.value.argument == "intervals" and "available" in err.value.detail
+    assert PlanOptions(intervals=1_000).intervals == 1_000  # about 0.26 GB
