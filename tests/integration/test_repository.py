@@ -23,6 +23,9 @@ def test_quick_start_is_two_one_line_commands() -> None:
     assert "pip install" in cmds[1] and "pytest" in cmds[1]
     for tool in ("ruff check", "ruff format --check", "mypy", "--nbmake", "notebooks"):
         assert tool in cmds[1]
+    # the documentation is built with warnings as errors, into the ignored docs/_build
+    assert "-m sphinx -W --keep-going" in cmds[1] and " docs docs/_build/html" in cmds[1]
+    assert "docs/_build/" in (ROOT / ".gitignore").read_text().splitlines()
 
 
 def test_ci_runs_the_readme_test_command() -> None:
