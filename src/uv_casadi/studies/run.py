@@ -334,9 +334,13 @@ def run_study(
                 report(study.n_cases, study.n_cases)
             return SweepResult(dest, study.n_cases, 0, failed, time.perf_counter() - t0, traj,
                                kind)  # fmt: skip
+        fresh = not parts.exists()
         done = _prepare(parts, manifest, resume, pq)
         if traj is not None:
             traj.mkdir(exist_ok=True)
+            if fresh:  # a new sweep: no chunk of an older one may stay beside its own
+                for old in traj.glob("chunk-*.nc"):
+                    old.unlink()
         cases = study.cases()
         pending = [k for k in range(study.n_chunks) if k not in done]
         finished_cases = sum(min(study.chunk, study.n_cases - k * study.chunk) for k in done)

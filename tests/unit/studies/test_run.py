@@ -172,6 +172,10 @@ def test_trajectories_are_each_case_its_own_run(tmp_path: Path) -> None:
     np.testing.assert_allclose(ds["theta"].values[13], own.state[::10, 4], rtol=SAME, atol=SAME)
     table = result.table()
     np.testing.assert_array_equal(ds["x"].values[:, -1], table["final_x"].values)
+    # a smaller study written over it leaves no chunk of the first beside its own
+    smaller = load_study(write(tmp_path, text.replace("samples = 24", "samples = 6"), "s.toml"))
+    run_study(smaller, tmp_path / "t.parquet")
+    assert open_trajectories(tmp_path / "t.parquet").sizes["case"] == 6
 
 
 def test_failed_cases_are_rows_and_the_others_go_on(tmp_path: Path) -> None:
