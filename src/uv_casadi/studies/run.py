@@ -299,6 +299,7 @@ def run_study(
     from ..files import check_output_path
     from ..validation import check_instance, check_integer
 
+    t0 = time.perf_counter()
     check_instance("study", study, Study, "from load_study()")
     pa = _require("pyarrow", "run_study")
     pq = _require("pyarrow.parquet", "run_study")
@@ -318,7 +319,6 @@ def run_study(
         report = progress
     else:
         raise InputError("progress", f"must be True, False, None or a callable, got {progress!r}")
-    t0 = time.perf_counter()
     try:
         parts = _parts_dir(dest)
         traj = _traj_dir(dest) if study.record.trajectories else None
