@@ -162,7 +162,11 @@ def _model_options(cmd: CommandFlags, *, default: str = DEFAULT_MODEL) -> None:
 
 
 def _params_options(cmd: CommandFlags) -> None:
-    cmd.value("--params", help="vehicle parameter file (TOML, as 'uv-casadi params' prints)")
+    cmd.value(
+        "--params",
+        help="vehicle parameter file (TOML, as 'uv-casadi params' prints), or a shipped "
+        "one by name: remus100, remus100_pvs",
+    )
     cmd.value(
         "--current",
         help="constant ocean current N,E,D (m/s); needs the current term (--model full)",
@@ -271,7 +275,11 @@ def _plan(cmd: CommandFlags) -> None:
 
 
 def _params(cmd: CommandFlags) -> None:
-    cmd.value("--params", help="a parameter file to read, check and print (in full, or as p)")
+    cmd.value(
+        "--params",
+        help="a parameter file (or a shipped name: remus100, remus100_pvs) to read, check "
+        "and print (in full, or as p)",
+    )
     cmd.switch(
         "--vector",
         help="print the vehicle as the vector p instead: the run-time input of every model "

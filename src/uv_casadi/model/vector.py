@@ -25,10 +25,12 @@ the cross-flow integral (``strip_points``); whether the centre of gravity is
 at the origin (then the mass matrix is diagonal and the model divides by
 its diagonal instead of multiplying by a full inverse).
 
-Estimates are resolved when the vector is made: ``added_mass = None`` (the
-spheroid estimate), the default linear (roll) damping, neutral buoyancy, the
-default centre of buoyancy and body-lift position, and the paper's thruster
-layout enter ``p`` as the numbers they stand for.  Changing
+Estimates are resolved when the vector is made: ``added_mass = None`` or
+``"spheroid"`` (Lamb's spheroid) and ``"strip"`` (strip theory over the
+hull's Myring profile, whose fields are no entries of ``p``), the default
+linear (roll) damping, neutral buoyancy, the default centre of buoyancy and
+body-lift position, and the paper's thruster layout enter ``p`` as the
+numbers they stand for.  Changing
 ``geometry.length`` in ``p`` does not re-estimate the added mass: change the
 added mass too, or build the vector from a :class:`VehicleParams` with the
 new length.
