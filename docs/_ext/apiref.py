@@ -32,6 +32,7 @@ PUBLIC = [
     "uv_casadi.analysis",
     "uv_casadi.ocp",
     "uv_casadi.closedloop",
+    "uv_casadi.control",
     "uv_casadi.studies",
     "uv_casadi.identification",
     "uv_casadi.plotting",

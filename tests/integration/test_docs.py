@@ -10,6 +10,7 @@ and that nothing sends the reader to a file outside the repository.
 from __future__ import annotations
 
 import importlib.util
+import math
 import re
 from pathlib import Path
 from types import ModuleType
@@ -23,7 +24,13 @@ from uv_casadi.analysis import linearize, modes, oscillation, trim_cruise
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
 # the pages whose Python examples this test runs (the other pages' own tests run theirs)
-EXAMPLE_PAGES = ("README.md", "docs/model.md", "docs/simulation.md", "docs/planning.md")
+EXAMPLE_PAGES = (
+    "README.md",
+    "docs/model.md",
+    "docs/simulation.md",
+    "docs/planning.md",
+    "docs/estimation.md",
+)
 PRINTED = 0.5  # a number printed to d decimals is within PRINTED * 10**-d of the computed one
 OUTSIDE = re.compile(r"\b(ERRATA|DESIGN|STYLE)\.md\b|\.\./shared\b|\bshared/(seed|hooks)\b")
 
@@ -86,6 +93,16 @@ def test_cited_pages_and_corrections_exist() -> None:
         for first, last in re.findall(r"docs/theory\.md, corrections? (\d+)(?:-(\d+))?", text):
             for n in range(int(first), int(last or first) + 1):
                 assert f"(c{n})=" in theory, f"{path.relative_to(ROOT)} cites correction {n}"
+
+
+def test_theory_page_numbers() -> None:
+    """docs/theory.md: the hull's displacement against m / rho; the Euler guard's 0.57 deg."""
+    from uv_casadi.model.kinematics import EULER_COS_THETA_MIN
+
+    p = VehicleParams()
+    assert close(math.pi * p.hull_radius**2 * p.length, 0.0377, 4)  # m^3 displaced
+    assert close(p.mass / p.rho, 0.0279, 4)  # m^3 that W = B would need without ballast
+    assert close(math.degrees(math.asin(EULER_COS_THETA_MIN)), 0.57, 2)  # docs/simulation.md
 
 
 def test_model_page_numbers() -> None:
