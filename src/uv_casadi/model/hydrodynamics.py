@@ -182,8 +182,9 @@ GAUSS_POINTS_PER_SECTION = 48
 
 Exact for the midbody and the tail (polynomials of degree 0 and 6 in r^2,
 8 with the moment arm) and for the elliptical nose (n = 2); for another
-nose shape the integrand's root at the tip limits the rule to about 1e-5
-of the nose's share."""
+nose shape the integrand's root at an uncut tip limits the rule to a few
+1e-6 of the nose's share (measured against adaptive quadrature: 4e-9 for
+n = 1.5, 4e-7 for n = 3, 3e-6 for n = 5)."""
 
 
 @dataclass(frozen=True)

@@ -78,10 +78,12 @@ def test_strip_added_mass_against_exact_polynomial_integrals() -> None:
     assert a[3] == 0.0
 
 
-def test_a_blunter_nose_against_adaptive_quadrature() -> None:
-    """n = 3, with offsets: the rule against scipy's adaptive quadrature of the same r(s)."""
-    hull = MyringHull(1.3, 0.2, nose_length=0.2, tail_length=0.5, nose_offset=0.02,
-                      tail_offset=0.04, nose_shape=3.0, tail_angle=0.4)  # fmt: skip
+@pytest.mark.parametrize(("offset", "shape"), [(0.0, 3.0), (0.0, 5.0), (0.02, 3.0)])
+def test_a_blunter_nose_against_adaptive_quadrature(offset: float, shape: float) -> None:
+    """n = 3 and 5, cut or with a root at the tip: the rule against scipy's adaptive
+    quadrature of the same r(s)."""
+    hull = MyringHull(1.3, 0.2, nose_length=0.2, tail_length=0.5, nose_offset=offset,
+                      tail_offset=2 * offset, nose_shape=shape, tail_angle=0.4)  # fmt: skip
     breaks = [hull.nose_end, hull.tail_start]
 
     def area(s: float) -> float:
