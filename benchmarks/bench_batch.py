@@ -1,52 +1,63 @@
-"""1000 vehicles of uncertain drag and added mass, the paper's case 2, 2000 steps each (full model).
+"""1000 vehicles of uncertain drag and added mass, the paper's case 2, 2000 steps each (full model);
+then a sweep of 10^5 cases through Dask on a local cluster.
 
-In one run:
+Part 1, in one run:
 
 (a) each vehicle as before run-time parameters: its numbers compiled in, so a new
     library per vehicle (timed on a few vehicles, given per vehicle and for 1000);
 (b) ``build_model`` + ``simulate`` in a loop, on the run-time parameters;
-(c) ``simulate_batch``, every core.
+(c) ``simulate_batch`` on the vehicles' parameter vectors (as a study draws them),
+    every core; (c') the same given a list of 1000 ``VehicleParams``.
 
-Then the cost per case-step of (c) against the single-core cost per step of
-one compiled rollout divided by the number of cores.
+Then the cost per case-step of (c) against the single-core cost per step of one
+compiled rollout (100 in a row, sustained, as the batch runs) divided by the
+number of cores, and of (c) on one thread against the same rollout (what the
+batch adds per case); medians of 3 interleaved rounds.
 
-Run: ``python benchmarks/bench_batch.py`` (``--quick``: 200 vehicles).
+Part 2 (``--dask-cases``, default 10^5): one study of that many cases (the same
+uncertain numbers, 100 steps each) run by ``run_study`` in this process on every
+core, and on a ``dask.distributed.LocalCluster`` of one single-threaded worker
+process per core; the overhead per case is the wall time beyond the compute time
+of the same chunks (``simulate_batch`` on one thread, summed, divided by the cores).
+
+Run: ``python benchmarks/bench_batch.py`` (``--quick``: 200 vehicles and 10^4 Dask cases).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
 from uv_casadi import VehicleParams, build_model, simulate
+from uv_casadi.model import parameter_layout
 from uv_casadi.simulation import Rollout, make_step, simulate_batch
 from uv_casadi.simulation.compiled import compile_rollout
 
 CASE2 = np.array([14.0, 21.0, 33.0, 22.0])
 N_STEPS, DT = 2000, 0.01
+LAYOUT = parameter_layout(4)
 
 
-def vehicles(n: int) -> list[VehicleParams]:
-    rng = np.random.default_rng(0)
-    base = VehicleParams()
-    am = base.added_mass_diagonal
-    return [
-        base.replace(cd_axial=float(rng.normal(0.3, 0.03)),
-                     added_mass=tuple(float(a) for a in am * rng.uniform(0.9, 1.1, 6)))
-        for _ in range(n)
-    ]  # fmt: skip
+def vehicle_rows(n: int, seed: int = 0) -> np.ndarray:
+    """Parameter vectors: cd_axial ~ N(0.3, 0.03), each added mass x U(0.9, 1.1)."""
+    rng = np.random.default_rng(seed)
+    base = VehicleParams().to_vector()
+    rows = np.tile(base, (n, 1))
+    rows[:, LAYOUT.index("hydrodynamics.cd_axial")] = rng.normal(0.3, 0.03, n)
+    am = LAYOUT.entry("hydrodynamics.added_mass").slice
+    rows[:, am] = base[am] * rng.uniform(0.9, 1.1, (n, 6))
+    return rows
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="200 vehicles, 2 compiles")
-    args = parser.parse_args(argv)
-    n_vehicles, n_compiles = (200, 2) if args.quick else (1000, 3)
-    params = vehicles(n_vehicles)
+def part1(n_vehicles: int, n_compiles: int) -> None:
+    rows = vehicle_rows(n_vehicles)
+    params = [VehicleParams.from_vector(r) for r in rows]
     thrust = np.tile(CASE2, (N_STEPS, 1))
     cores = os.cpu_count() or 1
     warm = build_model(params[0], terms="full")
@@ -73,38 +84,174 @@ def main(argv: list[str] | None = None) -> int:
     ]
     t_loop = time.perf_counter() - t0
 
-    t0 = time.perf_counter()
-    batch = simulate_batch(warm, CASE2, params=params, t_final=N_STEPS * DT, dt=DT)
-    t_batch = time.perf_counter() - t0
-    assert all(s == "ok" for s in batch.status)
-    dev = float(np.max(np.abs(batch.state[:, -1] - np.array(loop_final))))
-
     roll = Rollout(warm, compiled=True)
     x0 = warm.model_state(np.zeros(12))
-    single = min(
-        (lambda t: (roll.run(x0, thrust, DT), time.perf_counter() - t)[1])(time.perf_counter())
-        for _ in range(20)
-    )
-    per_step_single = single / N_STEPS
+
+    cpu: dict[str, list[float]] = {"batch": [], "single": []}
+
+    def single(repeats: int = 100) -> float:
+        """One rollout's time, sustained: ``repeats`` in a row, divided."""
+        t, c = time.perf_counter(), time.process_time()
+        for _ in range(repeats):
+            roll.run(x0, thrust, DT)
+        cpu["single"].append((time.process_time() - c) / repeats)
+        return (time.perf_counter() - t) / repeats
+
+    # interleaved: batch (all cores), batch (one thread), 100 rollouts in a row; 3 rounds
+    batch_s, batch1_s, single_s = [], [], []
+    for _ in range(3):
+        t0, c0 = time.perf_counter(), time.process_time()
+        batch = simulate_batch(warm, CASE2, params=rows, t_final=N_STEPS * DT, dt=DT)
+        batch_s.append(time.perf_counter() - t0)
+        cpu["batch"].append(time.process_time() - c0)
+        t0 = time.perf_counter()
+        simulate_batch(warm, CASE2, params=rows, t_final=N_STEPS * DT, dt=DT, workers=1)
+        batch1_s.append(time.perf_counter() - t0)
+        single_s.append(single())
+    t0 = time.perf_counter()
+    from_params = simulate_batch(warm, CASE2, params=params, t_final=N_STEPS * DT, dt=DT)
+    t_from_params = time.perf_counter() - t0
+    assert all(s == "ok" for s in batch.status)
+    dev = float(np.max(np.abs(batch.state[:, -1] - np.array(loop_final))))
+    dev_p = float(np.max(np.abs(from_params.state[:, -1] - batch.state[:, -1])))
+
+    t_batch = statistics.median(batch_s)
+    t_batch1 = statistics.median(batch1_s)
+    per_step_single = statistics.median(single_s) / N_STEPS
     per_case_step = t_batch / (n_vehicles * N_STEPS)
+    per_case_step1 = t_batch1 / (n_vehicles * N_STEPS)
 
     print(
         f"{n_vehicles} vehicles, full model, case 2, {N_STEPS} steps of {DT} s each; {cores} cores"
     )
-    print(f"{'path':52s} {'total (s)':>10s} {'per vehicle (ms)':>17s} {'vs (a)':>8s}")
+    print(f"{'path':56s} {'total (s)':>10s} {'per vehicle (ms)':>17s} {'vs (a)':>8s}")
     total_a = per_compiled * n_vehicles
-    rows = [
+    table = [
         (f"(a) numbers compiled in (timed on {n_compiles}, x{n_vehicles})", total_a),
         ("(b) build_model + simulate in a loop, run-time p", t_loop),
-        ("(c) simulate_batch", t_batch),
+        ("(c) simulate_batch, parameter vectors (median of 3)", t_batch),
+        ("(c') simulate_batch, a list of VehicleParams", t_from_params),
     ]
-    for name, total in rows:
-        print(f"{name:52s} {total:10.3f} {total / n_vehicles * 1e3:17.3f} {total_a / total:7.0f}x")
-    print(f"batch against the loop: {t_loop / t_batch:.1f}x; final states agree to {dev:.1e}")
+    for name, total in table:
+        print(f"{name:56s} {total:10.3f} {total / n_vehicles * 1e3:17.3f} {total_a / total:7.0f}x")
+    print(f"batch against the loop: {t_loop / t_batch:.1f}x; final states agree with the loop "
+          f"to {dev:.1e}, (c') with (c) to {dev_p:.1e}")  # fmt: skip
     ideal = per_step_single / cores
     print(f"cost per case-step: batch {per_case_step * 1e9:.0f} ns, one rollout on one core "
           f"{per_step_single * 1e9:.0f} ns, divided by {cores} cores {ideal * 1e9:.0f} ns: "
           f"ratio {per_case_step / ideal:.2f}")  # fmt: skip
+    print(f"batch on one thread {per_case_step1 * 1e9:.0f} ns per case-step: "
+          f"{per_case_step1 / per_step_single:.2f}x one rollout; threads' speed-up "
+          f"{t_batch1 / t_batch:.2f} on {cores} cores")  # fmt: skip
+    cpu_ratio = (
+        statistics.median(cpu["batch"])
+        / (n_vehicles * N_STEPS)
+        / statistics.median(cpu["single"])
+        * N_STEPS
+    )
+    print(f"CPU time (all threads) per case-step of the batch: {cpu_ratio:.2f}x one rollout's; "
+          f"load average {os.getloadavg()[0]:.1f} on {cores} cores")  # fmt: skip
+    print(f"(repeats: batch {', '.join(f'{t:.3f}' for t in batch_s)} s; one thread "
+          f"{', '.join(f'{t:.3f}' for t in batch1_s)} s; rollout "
+          f"{', '.join(f'{t * 1e3:.3f}' for t in single_s)} ms)")  # fmt: skip
+
+
+DASK_STUDY = """
+[study]
+model = "full"
+seed = 1
+samples = {n}
+t_final = 1.0
+dt = 0.01
+thrust = "case2"
+chunk = {chunk}
+[vary]
+"hydrodynamics.cd_axial" = {{ normal = [0.3, 0.03] }}
+"hydrodynamics.added_mass" = {{ uniform = [0.9, 1.1], relative = true }}
+[record]
+summary = ["final_pose", "speed"]
+"""
+
+
+def part2(n_cases: int, chunk: int) -> None:
+    import pandas as pd
+    from dask.distributed import Client, LocalCluster
+
+    from uv_casadi.studies import load_study, run_study
+
+    cores = os.cpu_count() or 1
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        path = folder / "study.toml"
+        path.write_text(DASK_STUDY.format(n=n_cases, chunk=chunk), encoding="utf-8")
+        t0 = time.perf_counter()
+        study = load_study(path)
+        t_load = time.perf_counter() - t0
+        cases = study.cases()
+        model = study.build_model()
+        simulate(model, CASE2, t_final=1.0)  # compiled once, before any timing
+
+        # the compute: simulate_batch of every chunk on one thread, in this process
+        t_compute = 0.0
+        for k in range(study.n_chunks):
+            s = slice(k * chunk, min((k + 1) * chunk, n_cases))
+            t0 = time.perf_counter()
+            simulate_batch(model, cases.thrust[s], x0=cases.x0[s], params=cases.p[s],
+                           t_final=1.0, dt=0.01, workers=1)  # fmt: skip
+            t_compute += time.perf_counter() - t0
+        t0 = time.perf_counter()
+        local = run_study(study, folder / "threads.parquet")
+        t_threads = time.perf_counter() - t0
+
+        with (
+            LocalCluster(
+                n_workers=cores, threads_per_worker=1, processes=True, dashboard_address=None
+            ) as cluster,
+            Client(cluster) as client,
+        ):
+            # warm the workers (imports, the compiled library from the cache)
+            client.run(lambda: __import__("uv_casadi.studies.run"))
+            warm = folder / "warm.toml"
+            warm.write_text(DASK_STUDY.format(n=2 * chunk, chunk=chunk), encoding="utf-8")
+            run_study(load_study(warm), folder / "warm.parquet", scheduler=client)
+            t0 = time.perf_counter()
+            on_dask = run_study(study, folder / "dask.parquet", scheduler=client)
+            t_dask = time.perf_counter() - t0
+        same = pd.read_parquet(local.path).equals(pd.read_parquet(on_dask.path))
+
+    ideal = t_compute / cores
+    print(f"\n{n_cases} cases (full model, case 2, 100 steps each), chunks of {chunk} "
+          f"({study.n_chunks} tasks); {cores} cores")  # fmt: skip
+    print(f"{'path':58s} {'wall (s)':>9s} {'per case (us)':>14s}")
+    lines = [
+        ("load_study (draws and checks every case)", t_load),
+        ("compute: simulate_batch of each chunk, one thread, summed", t_compute),
+        (f"  the same divided by {cores} cores (the ideal wall time)", ideal),
+        ("run_study in this process (threads)", t_threads),
+        (f"run_study on a LocalCluster ({cores} worker processes)", t_dask),
+    ]
+    for name, t in lines:
+        print(f"{name:58s} {t:9.2f} {t / n_cases * 1e6:14.1f}")
+    print(f"overhead per case beyond the ideal: threads {(t_threads - ideal) / n_cases * 1e6:.1f} "
+          f"us, Dask {(t_dask - ideal) / n_cases * 1e6:.1f} us; Dask beyond threads "
+          f"{(t_dask - t_threads) / n_cases * 1e6:.1f} us, beyond one thread's compute "
+          f"{(t_dask - t_compute) / n_cases * 1e6:.1f} us (wall)")  # fmt: skip
+    print(f"Dask rows equal the local rows: {same}; load average {os.getloadavg()[0]:.1f}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="200 vehicles, 10^4 Dask cases")
+    parser.add_argument("--dask-cases", type=int, help="cases of the Dask sweep (default 10^5)")
+    parser.add_argument("--chunk", type=int, default=1000, help="cases per Dask task")
+    parser.add_argument("--skip", choices=("batch", "dask"), help="leave a part out")
+    args = parser.parse_args(argv)
+    n_vehicles, n_compiles = (200, 2) if args.quick else (1000, 3)
+    n_dask = args.dask_cases or (10_000 if args.quick else 100_000)
+    if args.skip != "batch":
+        part1(n_vehicles, n_compiles)
+    if args.skip != "dask":
+        part2(n_dask, args.chunk)
     return 0
 
 

@@ -278,3 +278,30 @@ def test_dask_sweep_stopped_and_resumed_on_threads(
     result = run_study(study, out, resume=True)
     pd.testing.assert_frame_equal(result.table(), reference, check_exact=True)
     assert os.path.exists(out)
+
+
+@pytest.mark.slow
+def test_dask_worker_killed_mid_sweep_loses_nothing(tmp_path: Path) -> None:
+    """A worker process killed (SIGKILL) while tasks run: Dask runs them again elsewhere."""
+    distributed = pytest.importorskip("dask.distributed")
+    study = load_study(write(tmp_path, SLOW))  # 100 chunks: tasks in flight at the kill
+    reference = run_study(study, tmp_path / "threads.parquet").table()
+    killed: list[int] = []
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as local,
+        distributed.Client(local) as client,
+    ):
+        client.run(lambda: __import__("uv_casadi.studies.run"))  # workers warm
+
+        def kill_one(done: int, total: int) -> None:
+            if 0 < done < total and not killed:
+                pids = client.run(os.getpid)
+                killed.append(next(iter(pids.values())))
+                os.kill(killed[0], signal.SIGKILL)
+
+        result = run_study(study, tmp_path / "worker-killed.parquet", scheduler=client,
+                           progress=kill_one)  # fmt: skip
+    assert killed
+    pd.testing.assert_frame_equal(result.table(), reference, check_exact=True)
