@@ -317,6 +317,8 @@ def simulate_batch(
     failure_time = np.full(batch, np.nan)
     euler = model.kinematics == "euler"
 
+    # each distinct initial state in the model's form once (one for a shared x0)
+    starts = [model.model_state(e) for e in x0_rows]
     shared = None
     if f.ndim == 1:  # one constant thrust: one profile array for every case
         shared = np.empty((n, n_thr))
@@ -331,7 +333,8 @@ def simulate_batch(
             const = f if f.ndim == 1 else f[i if f.shape[0] > 1 else 0]
             rows = np.empty((n, n_thr))
             rows[:] = const
-        e0 = x0_rows[i if x0_rows.shape[0] > 1 else 0]
+        k_x = i if x0_rows.shape[0] > 1 else 0
+        e0 = x0_rows[k_x]
         k_p = i if p_rows.shape[0] > 1 else 0
         thrust_out[i, :n] = rows
         thrust_out[i, n] = rows[-1]
@@ -341,10 +344,10 @@ def simulate_batch(
             return
         if rollout.is_compiled:  # the C loop writes this case's rows in place
             states, outs, n_done = rollout.kernel(
-                model.model_state(e0), rows, dt, numbers[k_p], euler_out=state_out[i]
+                starts[k_x], rows, dt, numbers[k_p], euler_out=state_out[i]
             )
         else:
-            res = rollout.run_numbers(model.model_state(e0), rows, dt, numbers[k_p])
+            res = rollout.run_numbers(starts[k_x], rows, dt, numbers[k_p])
             states, outs, n_done = res.states, res.euler_states, res.n_done
             state_out[i, : n_done + 1] = outs
         done = n_done
