@@ -136,18 +136,27 @@ def write_reference(folder: Path) -> None:
                 elsewhere.append(home[id(obj)])
         text = [_heading(f"``{page}``"), f".. automodule:: {page}\n   :no-members:\n\n"]
         text.append(f".. currentmodule:: {page}\n\n")
-        if own:
-            text.append(_heading("Classes and functions", "-"))
-            text.append(".. autosummary::\n   :toctree: generated/\n\n")
-            text.extend(f"   {name}\n" for name in own)
-            text.append("\n")
+        groups: dict[str, list[str]] = {"Classes": [], "Exceptions and warnings": []}
+        groups["Functions"] = []
+        for name in own:
+            obj = getattr(module, name)
+            if inspect.isclass(obj) and issubclass(obj, BaseException):
+                groups["Exceptions and warnings"].append(name)
+            else:
+                groups["Classes" if inspect.isclass(obj) else "Functions"].append(name)
+        for title, names in groups.items():
+            if names:
+                text.append(_heading(title, "-"))
+                text.append(".. autosummary::\n   :toctree: generated/\n\n")
+                text.extend(f"   {name}\n" for name in names)
+                text.append("\n")
         if data:
             docs = _data_docs(module)
             text.append(_heading("Constants", "-"))
             for name in data:
                 value = repr(getattr(module, name))
                 text.append(f".. py:data:: {name}\n")
-                if len(value) <= 70 and "\n" not in value:
+                if len(value) <= 70 and "\n" not in value and not value.startswith("<"):
                     text.append(f"   :value: {value}\n")
                 text.append("\n")
                 doc = docs.get(name, "").splitlines()

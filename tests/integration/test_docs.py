@@ -26,6 +26,7 @@ DOCS = ROOT / "docs"
 # the pages whose Python examples this test runs (the other pages' own tests run theirs)
 EXAMPLE_PAGES = (
     "README.md",
+    "docs/index.md",
     "docs/model.md",
     "docs/simulation.md",
     "docs/planning.md",
