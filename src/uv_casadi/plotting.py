@@ -7,11 +7,15 @@ to PNG.  Angles are plotted in degrees; everything else in SI units.
 
 from __future__ import annotations
 
+import math
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from matplotlib.animation import FuncAnimation
+from matplotlib.ticker import Formatter
+from mpl_toolkits.mplot3d import Axes3D
 
 from .files import atomic_path
 from .model.kinematics import rotation_matrices
@@ -24,11 +28,20 @@ if TYPE_CHECKING:  # pragma: no cover
     from .simulation.results import Trajectory
 
 __all__ = [
+    "ANIMATION_SUFFIXES",
+    "PathAxes3D",
+    "TrajectoryAnimation",
+    "animate_trajectory",
+    "check_animation_path",
+    "continuous_euler",
+    "interactive_path",
     "plot_comparison",
     "plot_estimate",
+    "plot_path",
     "plot_plan",
     "plot_trajectory",
     "rotation_matrices",
+    "save_animation",
     "save_figure",
 ]
 
@@ -131,15 +144,242 @@ def _show_figures_in_ipython() -> None:
             formatters[mime].for_type(Figure, printer)
 
 
-def _layout() -> tuple[Figure, Any, list[Axes]]:
-    """The common layout: the 3-D path on the left, five time series sharing t on the right."""
-    fig = _new_figure((13.0, 8.0))
-    grid = fig.add_gridspec(5, 2, width_ratios=(1.25, 1.0))
-    ax3 = fig.add_subplot(grid[:, 0], projection="3d")
-    axes = [fig.add_subplot(grid[i, 1]) for i in range(5)]
+# -- angles ---------------------------------------------------------------------------
+
+
+def continuous_euler(angles: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Euler angles made continuous in time, for time series.
+
+    A trajectory stores roll, pitch and yaw wrapped to (-pi, pi], pitch in
+    [-pi/2, pi/2]: a yaw that keeps turning is a saw-tooth, and where the
+    pitch passes +-90 deg (a loop) roll and yaw jump by 180 deg while the pitch
+    turns back.  ``(phi, theta, psi)`` and ``(phi + pi, pi - theta, psi + pi)``
+    are the same attitude, and adding 2 pi to an angle changes nothing, so
+    each sample is put on the branch nearest the sample before: the curves
+    are continuous, and a loop shows as the pitch going on past 90 deg.
+
+    Parameters
+    ----------
+    angles : array_like, shape (n, 3)
+        Roll, pitch, yaw (rad), zyx convention.
+
+    Returns
+    -------
+    continuous : numpy.ndarray, shape (n, 3)
+        The same attitudes (the same rotation matrices), no two consecutive
+        samples more than pi apart in any angle (rad).
+    flips : numpy.ndarray of bool, shape (n,)
+        True at each sample where the branch changed from the sample before:
+        where the pitch passed +-90 deg and the stored roll and yaw flipped.
+    """
+    a = np.array(angles, dtype=float).reshape(-1, 3)
+    n = len(a)
+    out = a.copy()
+    flips = np.zeros(n, dtype=bool)
+    two_pi, pi = 2.0 * math.pi, math.pi
+    rows = a.tolist()
+    p0, p1, p2 = rows[0] if n else (0.0, 0.0, 0.0)
+    branch = 0
+    for k in range(1, n):
+        r, t, y = rows[k]
+        best = None
+        for b, (c0, c1, c2) in ((0, (r, t, y)), (1, (r + pi, pi - t, y + pi))):
+            c0 += two_pi * round((p0 - c0) / two_pi)
+            c1 += two_pi * round((p1 - c1) / two_pi)
+            c2 += two_pi * round((p2 - c2) / two_pi)
+            dist = max(abs(c0 - p0), abs(c1 - p1), abs(c2 - p2))
+            if best is None or dist < best[0]:
+                best = (dist, b, c0, c1, c2)
+        assert best is not None
+        _, b, p0, p1, p2 = best
+        out[k] = (p0, p1, p2)
+        flips[k] = b != branch
+        branch = b
+    return out, flips
+
+
+# -- what is drawn --------------------------------------------------------------------
+
+_STYLES = ("-", "--", ":", "-.")
+_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+
+
+def _quantities(traj: Trajectory) -> list[tuple[str, str, tuple[str, ...], np.ndarray]]:
+    """(quantity, unit, component names, data (n, k)) of the time series, angles in degrees."""
+    attitude, _ = continuous_euler(traj.state[:, 3:6])
+    return [
+        ("position", "m", ("x", "y", "z"), traj.position),
+        ("attitude", "deg", ("roll", "pitch", "yaw"), np.degrees(attitude)),
+        ("velocity", "m/s", ("u", "v", "w"), traj.nu[:, 0:3]),
+        ("rates", "deg/s", ("p", "q", "r"), np.degrees(traj.nu[:, 3:6])),
+        ("thrust", "N", traj.thrust_names, traj.thrust),
+    ]
+
+
+def _thrust_bounds(traj: Trajectory, bounds: tuple[Any, Any] | None) -> tuple[float, float]:
+    """The lowest lower and highest upper bound (N): given, else the vehicle's, else +-inf."""
+    if bounds is None:
+        params = traj.meta.get("params", {}) if isinstance(traj.meta, Mapping) else {}
+        bounds = (params.get("thrust_min"), params.get("thrust_max"))
+    lo, hi = (-np.inf if b is None else b for b in bounds)
+    return float(np.min(lo)), float(np.max(hi))
+
+
+def _scale_thrust_axis(ax: Axes, data: np.ndarray, bounds: tuple[float, float]) -> None:
+    """Vertical limits from the thrusts; the bounds drawn, and in view only when near them.
+
+    A bound within half the thrusts' range of them is in view (a plan that
+    saturates shows it); one farther off is named in the legend as off scale,
+    so that thrusts of 3 N under bounds of 40 N do not look flat.
+    """
+    lo, hi = float(np.min(data)), float(np.max(data))
+    span = hi - lo
+    pad = 0.08 * span if span > 0 else max(0.05 * max(abs(lo), abs(hi)), 0.5)
+    reach = 0.5 * max(span, 2 * pad)
+    view_lo, view_hi = lo - pad, hi + pad
+    shown, off = [], []
+    for b in bounds:
+        if not np.isfinite(b):
+            continue
+        if lo - reach <= b <= hi + reach:
+            shown.append(b)
+            view_lo, view_hi = min(view_lo, b - pad), max(view_hi, b + pad)
+        else:
+            off.append(b)
+    for i, b in enumerate(shown):
+        ax.axhline(b, color="k", ls="--", lw=0.9, label="bound" if i == 0 else None)
+    if off:
+        label = f"bound{'s' if len(off) > 1 else ''} {' / '.join(f'{b:g}' for b in off)} N"
+        ax.plot([], [], color="k", ls="--", lw=0.9, label=f"{label} (off scale)")
+    ax.set_ylim(view_lo, view_hi)
+
+
+def _outside_legend(ax: Axes, **kwargs: Any) -> None:
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False,
+              borderaxespad=0.0, handlelength=2.2, **kwargs)  # fmt: skip
+
+
+def _mark_flips(ax: Axes, t: np.ndarray, flips: np.ndarray, *, label: bool) -> None:
+    for i, tk in enumerate(t[flips]):
+        ax.axvline(tk, color="0.45", ls=":", lw=1.0,
+                   label="pitch past \u00b190\u00b0" if label and i == 0 else None)  # fmt: skip
+
+
+# -- layouts --------------------------------------------------------------------------
+
+
+def _single_layout() -> tuple[Figure, Any, list[Axes]]:
+    """The 3-D path on the left, five time series sharing t on the right (a gap between)."""
+    fig = _new_figure((14.0, 8.5))
+    grid = fig.add_gridspec(5, 3, width_ratios=(1.25, 0.18, 1.0))
+    ax3 = fig.add_subplot(grid[:, 0], axes_class=PathAxes3D)
+    axes = [fig.add_subplot(grid[i, 2]) for i in range(5)]
     for ax in axes[1:]:
         ax.sharex(axes[0])
+    for ax in axes[:-1]:
+        ax.tick_params(labelbottom=False)
     return fig, ax3, axes
+
+
+def _draw_series(axes: list[Axes], traj: Trajectory, bounds: tuple[float, float]) -> None:
+    t = traj.t
+    _, flips = continuous_euler(traj.state[:, 3:6])
+    for ax, (quantity, unit, names, data) in zip(axes, _quantities(traj), strict=True):
+        step = quantity == "thrust"
+        for j, name in enumerate(names):
+            kw: dict[str, Any] = {"ls": _STYLES[j % 4], "lw": 1.3, "label": name}
+            if step:
+                ax.step(t, data[:, j], where="post", **kw)
+            else:
+                ax.plot(t, data[:, j], **kw)
+        if quantity == "attitude":
+            _mark_flips(ax, t, flips, label=True)
+        if step:
+            _scale_thrust_axis(ax, data, bounds)
+        ax.set_ylabel(f"{quantity} ({unit})")
+        ax.grid(True, alpha=0.3)
+        _outside_legend(ax, title="continuous" if quantity == "attitude" else None,
+                        title_fontsize=7)  # fmt: skip
+    axes[-1].set_xlabel("t (s)")
+
+
+# -- 3-D axes whose tick labels give way --------------------------------------------
+
+
+class _BlankableFormatter(Formatter):
+    """A tick formatter that writes nothing at the values in :attr:`blank`."""
+
+    def __init__(self, base: Formatter) -> None:
+        self.base = base
+        self.blank: set[float] = set()
+
+    def set_axis(self, axis: Any) -> None:
+        super().set_axis(axis)
+        self.base.set_axis(axis)
+
+    def set_locs(self, locs: Any) -> None:
+        super().set_locs(locs)
+        self.base.set_locs(locs)
+
+    def get_offset(self) -> str:
+        return self.base.get_offset()
+
+    def __call__(self, x: float, pos: int | None = None) -> str:
+        return "" if round(float(x), 9) in self.blank else self.base(x, pos)
+
+
+class PathAxes3D(Axes3D):
+    """3-D axes of a path: before each draw, the tick labels that would overlap a label go.
+
+    Where a side of the box is short on the screen, matplotlib's tick labels
+    run into the axis labels or into the tick labels of the next side.  Each
+    draw first draws the axes on a scratch raster of the same size, measures
+    the labels, and blanks each tick label that overlaps an axis label or a
+    tick label kept before it (the axis labels always stay).
+    """
+
+    _blanked_for: Any = None
+
+    def draw(self, renderer: Any) -> None:
+        # the same view, limits, size and resolution as the last draw: the same labels collide
+        key = (self.get_w_lims(), self.elev, self.azim, self.roll, tuple(self.bbox.bounds),
+               self.get_figure(root=True).dpi)  # fmt: skip
+        if key != self._blanked_for:
+            self._blank_colliding_ticks()
+            self._blanked_for = key
+        super().draw(renderer)
+
+    def _blank_colliding_ticks(self) -> None:
+        from matplotlib.backends.backend_agg import RendererAgg
+
+        axes = (self.xaxis, self.yaxis, self.zaxis)
+        formatters = []
+        for axis in axes:
+            fmt = axis.get_major_formatter()
+            if not isinstance(fmt, _BlankableFormatter):
+                fmt = _BlankableFormatter(fmt)
+                axis.set_major_formatter(fmt)
+            fmt.blank.clear()
+            formatters.append(fmt)
+        fig = self.get_figure(root=True)
+        assert fig is not None
+        scratch = RendererAgg(int(fig.bbox.width) + 1, int(fig.bbox.height) + 1, fig.dpi)
+        super().draw(scratch)
+        kept = [a.label.get_window_extent(scratch) for a in axes if a.label.get_text()]
+        for axis, fmt in zip(axes, formatters, strict=True):
+            lo, hi = sorted(axis.get_view_interval())
+            for tick in axis.get_major_ticks():
+                label = tick.label1
+                if not (label.get_visible() and label.get_text()) or not lo <= tick.get_loc() <= hi:
+                    continue
+                box = label.get_window_extent(scratch)
+                if any(box.overlaps(other) for other in kept):
+                    fmt.blank.add(round(float(tick.get_loc()), 9))
+                else:
+                    kept.append(box)
+
+
+# -- the 3-D path ---------------------------------------------------------------------
 
 
 def _draw_path_3d(
@@ -172,56 +412,42 @@ def _draw_path_3d(
 
 
 def _frame_scale(pos: np.ndarray, vehicle_length: float) -> float:
+    """The hull's drawn length (m): its own, or 8 % of the path's extent when that is more."""
     extent = float(np.max(np.ptp(pos, axis=0))) if len(pos) > 1 else 0.0
     return max(vehicle_length, 0.08 * extent)
 
 
-def _finish_3d(ax: Any, points: np.ndarray, pad: float) -> None:
+def _box(points: np.ndarray, pad: float) -> tuple[np.ndarray, np.ndarray]:
+    """The box around ``points`` (NED, m): padded, each side at least a third of the longest."""
     lo = points.min(axis=0) - pad
     hi = points.max(axis=0) + pad
-    # keep every axis at least a quarter of the longest, so no axis collapses
-    short = 0.25 * float(np.max(hi - lo))
+    short = MIN_SIDE * float(np.max(hi - lo))
     mid = 0.5 * (lo + hi)
-    lo = np.minimum(lo, mid - short / 2)
-    hi = np.maximum(hi, mid + short / 2)
+    return np.minimum(lo, mid - short / 2), np.maximum(hi, mid + short / 2)
+
+
+def _finish_3d(ax: Any, points: np.ndarray, pad: float) -> None:
+    """Limits fitted to ``points``, equal scale on the three axes, z down, readable ticks."""
+    from matplotlib.ticker import MaxNLocator
+
+    lo, hi = _box(points, pad)
     span = hi - lo
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_zlim(hi[2], lo[2])  # NED: down is down
     ax.set_box_aspect(tuple(span))
-    ax.set_xlabel("x north (m)")
-    ax.set_ylabel("y east (m)")
-    ax.set_zlabel("z down (m)")
+    longest = float(np.max(span))
+    for axis, s in zip((ax.xaxis, ax.yaxis, ax.zaxis), span, strict=True):
+        # as many ticks as the side has room for: a short side gets two or three
+        axis.set_major_locator(
+            MaxNLocator(nbins=max(1, round(5 * s / longest)), steps=[1, 2, 2.5, 5, 10])
+        )
+    ax.set_xlabel("x north (m)", labelpad=LABELPAD)
+    ax.set_ylabel("y east (m)", labelpad=LABELPAD)
+    ax.set_zlabel("z down (m)", labelpad=LABELPAD)
 
 
-def _time_series(axes: list[Axes], traj: Trajectory, *, label: str | None, color: Any) -> None:
-    t = traj.t
-    deg = np.degrees
-    panels = [
-        (traj.position, ("x", "y", "z"), "position (m)", False),
-        (deg(traj.state[:, 3:6]), ("roll", "pitch", "yaw"), "attitude (deg)", False),
-        (traj.nu[:, 0:3], ("u", "v", "w"), "velocity (m/s)", False),
-        (deg(traj.nu[:, 3:6]), ("p", "q", "r"), "rates (deg/s)", False),
-        (traj.thrust, traj.thrust_names, "thrust (N)", True),
-    ]
-    styles = ("-", "--", ":", "-.")
-    for ax, (data, names, ylabel, step) in zip(axes, panels, strict=True):
-        for j, name in enumerate(names):
-            kw: dict[str, Any] = {"ls": styles[j % 4], "lw": 1.3}
-            if color is not None:
-                kw["color"] = color
-                kw["label"] = f"{label} {name}" if label else name
-            else:
-                kw["label"] = name
-            if step:
-                ax.step(t, data[:, j], where="post", **kw)
-            else:
-                ax.plot(t, data[:, j], **kw)
-        ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
-        if color is None:
-            ax.legend(fontsize=7, ncol=len(names), loc="best")
-    axes[-1].set_xlabel("t (s)")
+# -- figures --------------------------------------------------------------------------
 
 
 def plot_trajectory(
@@ -231,6 +457,7 @@ def plot_trajectory(
     title: str | None = None,
     frames: int = 8,
     vehicle_length: float | None = None,
+    thrust_bounds: tuple[Any, Any] | None = None,
 ) -> Figure:
     """The 3-D path with the vehicle's attitude along it, and the time series.
 
@@ -238,7 +465,7 @@ def plot_trajectory(
     ----------
     traj : Trajectory
     path : path-like, optional
-        Save the figure there as PNG (atomically).
+        Save the figure there (atomically; :func:`save_figure`).
     title : str, optional
     frames : int, optional
         Number of body frames drawn along the path (hull line in grey, body
@@ -246,22 +473,80 @@ def plot_trajectory(
     vehicle_length : float, optional
         Hull length drawn (m); default the trajectory's ``params.length``
         (1.2 m), enlarged on long paths so it stays visible.
+    thrust_bounds : (lower, upper), optional
+        Thrust bounds (N, numbers or one per thruster) drawn on the thrust
+        panel; default the vehicle's ``thrust_min``/``thrust_max`` from
+        ``traj.meta["params"]``, if any.
 
     Returns
     -------
     matplotlib.figure.Figure
+        On the left the path (NED, z down, equal scale on the axes, the box
+        fitted to the path); on the right position (m), attitude (deg,
+        continuous: see :func:`continuous_euler`; dotted lines where the
+        pitch passes +-90 deg), body velocity (m/s), rates (deg/s) and thrust
+        (N, limits from the thrusts: a bound far from them is named in the
+        legend as off scale).
     """
     length = vehicle_length or float(traj.meta.get("params", {}).get("length", 1.2))
-    fig, ax3, axes = _layout()
+    fig, ax3, axes = _single_layout()
     _draw_path_3d(ax3, traj, frames=frames, vehicle_length=length)
     scale = _frame_scale(traj.position, length)
     _finish_3d(ax3, traj.position, pad=0.6 * scale)
-    _time_series(axes, traj, label=None, color=None)
+    _draw_series(axes, traj, _thrust_bounds(traj, thrust_bounds))
     if title:
         fig.suptitle(title)
     if path is not None:
         save_figure(fig, path)
     return fig
+
+
+def plot_path(
+    traj: Trajectory,
+    path: str | os.PathLike[str] | None = None,
+    *,
+    title: str | None = None,
+    frames: int = 8,
+    vehicle_length: float | None = None,
+) -> Figure:
+    """The 3-D path alone, with body frames along it (the left panel of :func:`plot_trajectory`).
+
+    Parameters and return as :func:`plot_trajectory`.
+    """
+    length = vehicle_length or float(traj.meta.get("params", {}).get("length", 1.2))
+    fig = _new_figure((7.5, 6.5))
+    ax3 = fig.add_subplot(axes_class=PathAxes3D)
+    _draw_path_3d(ax3, traj, frames=frames, vehicle_length=length)
+    _finish_3d(ax3, traj.position, pad=0.6 * _frame_scale(traj.position, length))
+    if title:
+        ax3.set_title(title)
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+LABELPAD = 10
+MIN_SIDE = 1 / 3
+
+COMPARE_SCALE_RATIO = 5.0
+"""Paths whose extents differ by more than this get a 3-D panel each in :func:`plot_comparison`."""
+
+
+def _groups_of_a_size(trajectories: Mapping[str, Trajectory]) -> list[list[str]]:
+    """The labels grouped by the size of their paths: within a group, extents within
+    :data:`COMPARE_SCALE_RATIO` of the group's smallest (in the order of the labels)."""
+    extents = {k: max(float(np.max(np.ptp(tr.position, axis=0))), 1e-9)
+               for k, tr in trajectories.items()}  # fmt: skip
+    groups: list[list[str]] = []
+    for k in sorted(extents, key=extents.__getitem__):
+        if groups and extents[k] <= COMPARE_SCALE_RATIO * extents[groups[-1][0]]:
+            groups[-1].append(k)
+        else:
+            groups.append([k])
+    order = list(trajectories)
+    for g in groups:
+        g.sort(key=order.index)
+    return sorted(groups, key=lambda g: order.index(g[0]))
 
 
 def plot_comparison(
@@ -271,18 +556,96 @@ def plot_comparison(
     title: str | None = None,
     frames: int = 4,
 ) -> Figure:
-    """Several trajectories in one figure: 3-D paths and time series, one colour each."""
-    fig, ax3, axes = _layout()
-    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
-    allpos = np.vstack([tr.position for tr in trajectories.values()])
-    scale = _frame_scale(allpos, 1.2)
-    for i, (label, traj) in enumerate(trajectories.items()):
-        col = colors[i % len(colors)]
-        _draw_path_3d(ax3, traj, color=col, label=label, frames=frames, scale=scale)
-        _time_series(axes, traj, label=label, color=col)
-    _finish_3d(ax3, allpos, pad=0.6 * scale)
-    ax3.legend(loc="upper left", fontsize=8)
-    axes[0].legend(fontsize=6, ncol=len(trajectories), loc="best")
+    """Several trajectories in one figure, one colour each, one quantity per panel.
+
+    Parameters
+    ----------
+    trajectories : mapping of str to Trajectory
+        Label -> trajectory (at most six are told apart by colour).
+    path : path-like, optional
+        Save the figure there (atomically; :func:`save_figure`).
+    title : str, optional
+    frames : int, optional
+        Body frames drawn along each path.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        On the left the 3-D paths: in one box when their extents are within
+        :data:`COMPARE_SCALE_RATIO` of each other, else one box each, fitted
+        to its path (a 2 m path is not squashed in a 175 m box).  On the
+        right one panel per quantity (x, y, z; roll, pitch, yaw, continuous;
+        u, v, w; p, q, r; each thrust), and a legend of the labels above
+        them.
+    """
+    from matplotlib.lines import Line2D
+
+    if not trajectories:
+        from .errors import InputError
+
+        raise InputError("trajectories", "must hold at least one trajectory, got none")
+    labels = list(trajectories)
+    colours = {label: _COLOURS[i % len(_COLOURS)] for i, label in enumerate(labels)}
+    n_thr = max(tr.thrust.shape[1] for tr in trajectories.values())
+    fig = _new_figure((16.0, 10.0))
+    outer = fig.add_gridspec(1, 3, width_ratios=(1.1, 0.16, 1.9))
+    groups = _groups_of_a_size(trajectories)
+    shared = len(groups) == 1
+    left = outer[0, 0].subgridspec(len(groups), 1, hspace=0.12)
+    for g, group in enumerate(groups):
+        ax3 = fig.add_subplot(left[g, 0], axes_class=PathAxes3D)
+        pos = np.vstack([trajectories[k].position for k in group])
+        scale = _frame_scale(pos, 1.2)
+        for k in group:
+            _draw_path_3d(ax3, trajectories[k], color=colours[k], label=k, frames=frames,
+                          scale=scale)  # fmt: skip
+        _finish_3d(ax3, pos, pad=0.6 * scale)
+        if not shared:
+            ax3.set_title(", ".join(group), fontsize=10)
+    # one panel per quantity
+    right = outer[0, 2].subgridspec(5, 1, hspace=0.0)
+    axes: list[Axes] = []
+    for row in range(5):
+        count = n_thr if row == 4 else 3
+        cells = right[row, 0].subgridspec(1, count)
+        for col in range(count):
+            ax = fig.add_subplot(cells[0, col], sharex=axes[0] if axes else None)
+            axes.append(ax)
+    for label, traj in trajectories.items():
+        t = traj.t
+        quantities = _quantities(traj)
+        panel = 0
+        for row, (quantity, _, _names, data) in enumerate(quantities):
+            count = n_thr if row == 4 else 3
+            for col in range(count):
+                ax = axes[panel]
+                panel += 1
+                if col >= data.shape[1]:
+                    continue
+                if quantity == "thrust":
+                    ax.step(t, data[:, col], where="post", color=colours[label], lw=1.3)
+                else:
+                    ax.plot(t, data[:, col], color=colours[label], lw=1.3)
+                if quantity == "attitude":
+                    _mark_flips(ax, t, continuous_euler(traj.state[:, 3:6])[1], label=False)
+    panel = 0
+    for row, (_quantity, unit, names, _) in enumerate(
+        _quantities(next(iter(trajectories.values())))
+    ):
+        count = n_thr if row == 4 else 3
+        for col in range(count):
+            ax = axes[panel]
+            panel += 1
+            name = names[col] if col < len(names) else f"f{col + 1}"
+            ax.set_title(f"{name} ({unit})", fontsize=9, pad=3)
+            ax.grid(True, alpha=0.3)
+            ax.tick_params(labelsize=8)
+            if row < 4:
+                ax.tick_params(labelbottom=False)
+            else:
+                ax.set_xlabel("t (s)", fontsize=9)
+    handles = [Line2D([], [], color=colours[k], lw=2.0) for k in labels]
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), frameon=False)
     if title:
         fig.suptitle(title)
     if path is not None:
@@ -300,8 +663,30 @@ def plot_plan(
     title: str | None = None,
     frames: int = 8,
 ) -> Figure:
-    """A plan: 3-D path with attitude, obstacles and target; time series; thrusts with bounds."""
-    fig, ax3, axes = _layout()
+    """A plan: 3-D path with attitude, obstacles and target; time series; thrusts with bounds.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The plan (:attr:`uv_casadi.ocp.PlanResult.trajectory`).
+    path : path-like, optional
+        Save the figure there (atomically; :func:`save_figure`).
+    obstacles : array_like, shape (k, 4), optional
+        Spheres ``x, y, z, r`` (m), drawn as red wire frames.
+    thrust_bounds : (lower, upper), optional
+        The plan's thrust bounds (N); default the vehicle's, from the
+        trajectory's ``meta["params"]``.  The thrust axis is scaled to the
+        thrusts, the bounds marked (see :func:`plot_trajectory`).
+    target : array_like, optional
+        The target pose (its position is drawn as a black star).
+    title : str, optional
+    frames : int, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, ax3, axes = _single_layout()
     _draw_path_3d(ax3, traj, frames=frames, vehicle_length=1.2)
     pts = [traj.position]
     obs = (
@@ -323,19 +708,467 @@ def plot_plan(
     allpts = np.vstack(pts)
     scale = _frame_scale(allpts, 1.2)
     _finish_3d(ax3, allpts, pad=0.6 * scale)
-    _time_series(axes, traj, label=None, color=None)
-    if thrust_bounds is not None:
-        lo, hi = (
-            np.broadcast_to(np.asarray(b, dtype=float), (traj.thrust.shape[1],))
-            for b in thrust_bounds
-        )
-        for val in (lo.min(), hi.max()):
-            if np.isfinite(val):
-                axes[-1].axhline(val, color="k", ls="--", lw=0.8)
+    _draw_series(axes, traj, _thrust_bounds(traj, thrust_bounds))
     if title:
         fig.suptitle(title)
     if path is not None:
         save_figure(fig, path)
+    return fig
+
+
+# -- animation ------------------------------------------------------------------------
+
+ANIMATION_SUFFIXES = (".gif", ".mp4")
+"""The formats of an animation file, chosen by its suffix (any case)."""
+
+
+class TrajectoryAnimation(FuncAnimation):
+    """The vehicle moving along its path: a :class:`matplotlib.animation.FuncAnimation`.
+
+    Made by :func:`animate_trajectory`.  In Jupyter the cell's value shows
+    inline as an animated GIF (``_repr_html_``); :meth:`to_jshtml` (of
+    FuncAnimation) gives a player with a time slider instead, slower to make.
+    :func:`save_animation` writes a file.
+
+    Attributes
+    ----------
+    frame_index : numpy.ndarray of int, shape (n_frames,)
+        The trajectory's row drawn in each frame.
+    frame_times : numpy.ndarray, shape (n_frames,)
+        The trajectory's time (s) of each frame.
+    fps : int
+        Frames per second of the playback.
+    figure : matplotlib.figure.Figure
+    moving : list of Artist
+        What each frame redraws (path travelled, hull, body axes, thrust
+        arrows, clock); the rest of the figure is still.
+    draw_function : callable
+        ``draw_function(k)`` puts the moving artists where frame ``k`` has them.
+    hull : list of numpy.ndarray, shape (3, m)
+        The hull's outlines in NED (m): two meridians (tail to nose and
+        back) and the mid ring, as the last frame drew them.
+    """
+
+    frame_index: np.ndarray
+    frame_times: np.ndarray
+    fps: int
+    figure: Figure
+    moving: list[Any]
+    draw_function: Callable[[int], list[Any]]
+    hull: list[np.ndarray]
+
+    def draw_frame(self, k: int) -> None:
+        """Put the moving parts where frame ``k`` (0-based) has them, as playing or saving does."""
+        self.draw_function(k)
+
+    def hull_axis(self) -> tuple[np.ndarray, np.ndarray]:
+        """The drawn hull's centre (m, NED, shape (3,)) and unit nose direction, as drawn now."""
+        outline = self.hull[0]
+        tail, nose = outline[:, 0], outline[:, outline.shape[1] // 2 - 1]
+        return 0.5 * (tail + nose), (nose - tail) / np.linalg.norm(nose - tail)
+
+    def frames_rgba(self) -> Iterator[np.ndarray]:
+        """Each frame as an RGBA image, shape (height, width, 4), uint8.
+
+        The still parts are drawn once; each frame restores them and draws
+        only :attr:`moving` over them (Agg's blitting), so a frame costs a
+        few lines, not a 3-D figure.
+        """
+        from matplotlib.backend_bases import FigureCanvasBase
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        fig = self.figure
+        canvas = FigureCanvasAgg(fig)
+        try:
+            for artist in self.moving:
+                artist.set_visible(False)
+            canvas.draw()
+            still = canvas.copy_from_bbox(fig.bbox)
+            for artist in self.moving:
+                artist.set_visible(True)
+            for k in range(len(self.frame_index)):
+                self.draw_function(k)
+                canvas.restore_region(still)
+                for artist in self.moving:
+                    fig.draw_artist(artist)
+                yield np.asarray(canvas.buffer_rgba()).copy()
+        finally:
+            for artist in self.moving:
+                artist.set_visible(True)
+            FigureCanvasBase(fig)  # no Agg canvas left behind (its draw_idle would draw)
+
+    def to_gif(self) -> bytes:
+        """The animation as GIF bytes: every frame, looping.
+
+        GIF counts a frame's duration in hundredths of a second: ``1000 / fps``
+        ms is rounded to them (10 fps plays at 10 fps, 15 fps at 14.3).
+        """
+        import io
+        import itertools
+
+        from matplotlib.colors import to_rgb
+        from PIL import Image
+
+        frames = self.frames_rgba()
+        # one palette for all frames, no dithering (a palette per frame would cost most of the
+        # time): the first frame's colours and those of every moving part, in a strip below it
+        first = next(frames)[..., :3]
+        colours = [a.get_color() for a in self.moving if hasattr(a, "get_color")]
+        strip = np.repeat(np.array([[to_rgb(c) for c in colours]]) * 255, 40, axis=0)
+        strip = np.resize(strip.astype(np.uint8), (40, first.shape[1], 3))
+        palette = Image.fromarray(np.vstack([first, strip])).quantize(
+            colors=96, dither=Image.Dither.NONE
+        )
+        images = [
+            Image.fromarray(rgb).quantize(palette=palette, dither=Image.Dither.NONE)
+            for rgb in itertools.chain([first], (f[..., :3] for f in frames))
+        ]
+        buf = io.BytesIO()
+        images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
+                       duration=round(1000 / self.fps), loop=0, optimize=False)  # fmt: skip
+        return buf.getvalue()
+
+    def _repr_html_(self) -> str:
+        import base64
+
+        data = base64.b64encode(self.to_gif()).decode("ascii")
+        return f'<img src="data:image/gif;base64,{data}" alt="the vehicle moving along its path"/>'
+
+
+def _thruster_geometry(traj: Trajectory, length: float) -> tuple[np.ndarray, np.ndarray]:
+    """Thruster positions (m, body) and unit directions, from the trajectory's vehicle."""
+    n = traj.thrust.shape[1]
+    resolved = traj.meta.get("params", {}).get("resolved", {}) if traj.meta else {}
+    pos = np.asarray(resolved.get("thruster_positions", ()), dtype=float).reshape(-1, 3)
+    dirs = np.asarray(resolved.get("thruster_directions", ()), dtype=float).reshape(-1, 3)
+    if len(pos) != n or len(dirs) != n:  # no record of the vehicle: at the stern, pushing +x
+        angle = 2 * np.pi * (np.arange(n) + 0.5) / max(n, 1)
+        pos = np.column_stack([np.full(n, -0.5 * length), 0.1 * np.cos(angle),
+                               0.1 * np.sin(angle)])  # fmt: skip
+        dirs = np.tile([1.0, 0.0, 0.0], (n, 1))
+    return pos, dirs
+
+
+def animate_trajectory(
+    traj: Trajectory,
+    path: str | os.PathLike[str] | None = None,
+    *,
+    fps: int = 15,
+    speed: float = 1.0,
+    title: str | None = None,
+    vehicle_length: float | None = None,
+    figsize: tuple[float, float] = (7.0, 6.0),
+    dpi: int = 80,
+) -> TrajectoryAnimation:
+    """The vehicle moving along its path: hull, body frame, thrust arrows and a clock.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    path : path-like, optional
+        Save the animation there (:func:`save_animation`: ``.gif``, or
+        ``.mp4`` when ffmpeg is installed), atomically.
+    fps : int, optional
+        Frames per second, 1 to 60 (default 15): the trajectory is shown
+        every ``speed / fps`` seconds of its time (its row at or before that
+        time), and at its end; a 5 s run at 15 fps is 76 frames whatever its
+        step.
+    speed : float, optional
+        Seconds of the trajectory per second of playback (default 1: real time).
+    title : str, optional
+    vehicle_length : float, optional
+        Hull length drawn (m); default the vehicle's (``meta["params"]``,
+        1.2 m), enlarged to 8 % of the path's extent on long paths (the
+        radius in proportion).
+    figsize : (float, float), optional
+        Inches.
+    dpi : int, optional
+        Resolution of the frames (pixels per inch).
+
+    Returns
+    -------
+    TrajectoryAnimation
+        A :class:`matplotlib.animation.FuncAnimation`; in Jupyter the cell's
+        value plays inline.  Each frame shows the path to come (dotted) and
+        travelled (solid purple), the hull (grey: two meridians and the mid
+        ring of a spheroid), its body axes (x red, y green, z blue), one
+        orange arrow per thruster pushing the hull there (its head, the dot,
+        on the thruster; along the thrust direction, of length proportional
+        to the thrust: the largest ``|f|`` of the run is half a hull, a
+        reverse thrust points back), and the clock.  The box is that
+        of :func:`plot_trajectory` (NED, z down, equal scale).
+
+    Raises
+    ------
+    InputError
+        ``fps`` not an integer from 1 to 60, ``speed`` not a positive
+        number, ``traj`` of fewer than two rows, or ``path`` as for
+        :func:`check_animation_path`.
+    """
+    from matplotlib.figure import Figure
+
+    from .errors import InputError
+    from .validation import check_integer, check_number
+
+    fps = check_integer("fps", fps, minimum=1, maximum=60)
+    speed = check_number("speed", speed, positive=True)
+    if len(traj) < 2:
+        raise InputError("traj", f"must have at least two rows to animate, got {len(traj)}")
+    if path is not None:
+        check_animation_path(path)
+    params = traj.meta.get("params", {}) if traj.meta else {}
+    true_length = float(params.get("length", 1.2))
+    radius = float(params.get("hull_radius", 0.1))
+    pos = traj.position
+    scale = _frame_scale(pos, vehicle_length or true_length)  # the drawn hull length (m)
+    grow = scale / true_length
+    t = traj.t
+    eps = 1e-9 * (t[-1] - t[0])
+    times = np.arange(t[0], t[-1] + eps, speed / fps)
+    index = np.searchsorted(t, times + eps, side="right") - 1
+    if index[-1] != len(t) - 1:  # the last frame shows the end
+        index = np.append(index, len(t) - 1)
+    rots = rotation_matrices(traj.state[index, 3:6])
+    thr_pos, thr_dir = _thruster_geometry(traj, true_length)
+    f_max = float(np.max(np.abs(traj.thrust))) or 1.0
+
+    # the hull in the body frame, at the drawn size: a spheroid's two meridians and mid ring
+    s = np.linspace(-np.pi / 2, np.pi / 2, 25)
+    half, r = 0.5 * scale, radius * grow
+    meridian = np.concatenate([np.sin(s), np.sin(s[::-1])]) * half
+    profile = np.concatenate([np.cos(s), -np.cos(s[::-1])]) * r
+    zeros = np.zeros_like(meridian)
+    ring = np.linspace(0, 2 * np.pi, 33)
+    outlines = [
+        np.vstack([meridian, profile, zeros]),
+        np.vstack([meridian, zeros, profile]),
+        np.vstack([np.zeros_like(ring), r * np.cos(ring), r * np.sin(ring)]),
+    ]
+
+    _show_figures_in_ipython()
+    fig = Figure(figsize=figsize, dpi=dpi)  # a fixed layout: the same in every frame
+    fig.subplots_adjust(left=0.0, right=0.94, bottom=0.02, top=0.95)
+    ax: Any = fig.add_subplot(axes_class=PathAxes3D)
+    ax.plot(*pos.T, color="0.6", ls=":", lw=1.0)
+    (done,) = ax.plot([], [], [], color="tab:purple", lw=1.6)
+    hull = [ax.plot([], [], [], color="0.2", lw=1.6)[0] for _ in outlines]
+    body = [ax.plot([], [], [], color=c, lw=1.6)[0] for c in ("tab:red", "tab:green", "tab:blue")]
+    arrows = [ax.plot([], [], [], color="tab:orange", lw=2.2, marker="o", ms=3.5, markevery=[1])[0]
+              for _ in thr_pos]  # fmt: skip
+    clock = ax.text2D(0.02, 0.97, "", transform=ax.transAxes, fontsize=11, family="monospace")
+    _finish_3d(ax, pos, pad=0.6 * scale)
+    ax.set_title(title or "", fontsize=10)
+    drawn = [np.zeros((3, 0)) for _ in outlines]
+
+    def draw(k: int) -> list[Any]:
+        i, rot = int(index[k]), rots[k]
+        c = pos[i]
+        done.set_data_3d(*pos[: i + 1].T)
+        for j, (line, outline) in enumerate(zip(hull, outlines, strict=True)):
+            drawn[j] = c[:, None] + rot @ outline
+            line.set_data_3d(*drawn[j])
+        for axis, line in enumerate(body):
+            line.set_data_3d(*np.column_stack([c, c + 0.6 * scale * rot[:, axis]]))
+        for j, line in enumerate(arrows):
+            head = c + rot @ (thr_pos[j] * grow)  # the thruster, pushed along its direction
+            tail = head - rot @ thr_dir[j] * (0.5 * scale * traj.thrust[i, j] / f_max)
+            line.set_data_3d(*np.column_stack([tail, head]))
+        clock.set_text(f"t = {t[i]:6.2f} s")
+        return [done, *hull, *body, *arrows, clock]
+
+    draw(0)
+    anim = TrajectoryAnimation(fig, draw, frames=len(index), interval=1000.0 / fps, blit=False,
+                               repeat=True)  # fmt: skip
+    anim.frame_index = index
+    anim.frame_times = t[index]
+    anim.fps = fps
+    anim.figure = fig
+    anim.moving = [done, *hull, *body, *arrows, clock]
+    anim.draw_function = draw
+    anim.hull = drawn
+    # it is drawn by frames_rgba, not by matplotlib's save or show: no warning when it goes
+    setattr(anim, "_draw_was_started", True)  # noqa: B010
+    if path is not None:
+        save_animation(anim, path)
+    return anim
+
+
+def check_animation_path(path: str | os.PathLike[str]) -> str:
+    """The writer an animation file needs, by its suffix: ``"pillow"`` or ``"ffmpeg"``.
+
+    Raises
+    ------
+    InputError
+        ``path``: a suffix other than ``.gif`` or ``.mp4`` (any case), or
+        ``.mp4`` without ffmpeg on the PATH.
+    """
+    from pathlib import Path
+
+    from matplotlib.animation import writers
+
+    from .errors import InputError
+
+    suffix = Path(path).suffix
+    if suffix.lower() not in ANIMATION_SUFFIXES:
+        raise InputError(
+            "path",
+            f"{path}: the suffix names the animation's format: .gif or .mp4, got "
+            + (repr(suffix) if suffix else "none"),
+        )
+    if suffix.lower() == ".gif":
+        return "pillow"
+    if not writers.is_available("ffmpeg"):
+        raise InputError(
+            "path", f"{path}: an .mp4 needs ffmpeg, which is not installed; write a .gif instead"
+        )
+    return "ffmpeg"
+
+
+def save_animation(anim: TrajectoryAnimation, path: str | os.PathLike[str]) -> None:
+    """Save an animation atomically (whole or not at all): GIF, or MP4 through ffmpeg.
+
+    A GIF is written from :meth:`TrajectoryAnimation.frames_rgba` (Pillow);
+    an MP4 by matplotlib's :class:`~matplotlib.animation.FFMpegWriter`.
+
+    Raises
+    ------
+    InputError
+        ``path``: as :func:`check_animation_path` (nothing is written).
+    """
+    from pathlib import Path
+
+    from matplotlib.animation import FFMpegWriter
+
+    kind = check_animation_path(path)
+    with atomic_path(path, suffix=Path(path).suffix) as tmp:
+        if kind == "pillow":
+            tmp.write_bytes(anim.to_gif())
+        else:
+            anim.save(str(tmp), writer=FFMpegWriter(fps=anim.fps), dpi=anim.figure.dpi)
+
+
+# -- the interactive view (plotly) ------------------------------------------------------
+
+PLOTLY_HINT = "pip install 'uv_casadi[notebooks]' (or pip install plotly)"
+"""How to get plotly, for the interactive view's error."""
+
+
+def interactive_path(
+    trajectories: Trajectory | Mapping[str, Trajectory],
+    *,
+    frames: int = 60,
+    title: str | None = None,
+    vehicle_length: float | None = None,
+) -> Any:
+    """The 3-D path to rotate, zoom and scrub through time, in a notebook (plotly).
+
+    Parameters
+    ----------
+    trajectories : Trajectory or mapping of str to Trajectory
+        One run, or several by label (each path in its colour; the slider
+        moves every vehicle to the same time).
+    frames : int, optional
+        Times on the slider, evenly spaced over the longest run (default 60).
+    title : str, optional
+    vehicle_length : float, optional
+        Hull length drawn (m); default as :func:`plot_trajectory`.
+
+    Returns
+    -------
+    plotly.graph_objects.Figure
+        NED axes (z down, equal scale: ``aspectmode="data"``); per run its
+        path, and at the slider's time its hull (grey line, tail to nose)
+        and body axes (x red, y green, z blue).  Shown by the notebook as
+        the cell's value; ``fig.write_html("view.html")`` keeps it.
+
+    Raises
+    ------
+    ImportError
+        Without plotly, naming the extra to install (:data:`PLOTLY_HINT`).
+    InputError
+        ``frames`` not an integer from 2 to 1000, or no trajectory.
+    """
+    try:
+        import plotly.graph_objects as go
+    except ImportError:
+        raise ImportError(f"the interactive view needs plotly: {PLOTLY_HINT}") from None
+    from .errors import InputError
+    from .validation import check_integer
+
+    frames = check_integer("frames", frames, minimum=2, maximum=1000)
+    runs = {"trajectory": trajectories} if not isinstance(trajectories, Mapping) else trajectories
+    if not runs:
+        raise InputError("trajectories", "must hold at least one trajectory, got none")
+    allpos = np.vstack([tr.position for tr in runs.values()])
+    length = vehicle_length or float(
+        next(iter(runs.values())).meta.get("params", {}).get("length", 1.2)
+    )
+    scale = _frame_scale(allpos, length)
+    t0 = min(float(tr.t[0]) for tr in runs.values())
+    t1 = max(float(tr.t[-1]) for tr in runs.values())
+    times = np.linspace(t0, t1, frames)
+
+    def moving(tk: float) -> list[Any]:
+        """Hull and body axes of every run at time tk (its row at or before tk)."""
+        traces = []
+        for tr in runs.values():
+            i = int(np.clip(np.searchsorted(tr.t, tk, side="right") - 1, 0, len(tr) - 1))
+            c = tr.position[i]
+            rot = rotation_matrices(tr.state[i : i + 1, 3:6])[0]
+            tail, nose = c - 0.5 * scale * rot[:, 0], c + 0.5 * scale * rot[:, 0]
+            traces.append(go.Scatter3d(x=[tail[0], nose[0]], y=[tail[1], nose[1]],
+                                       z=[tail[2], nose[2]], mode="lines",
+                                       line={"color": "#404040", "width": 9},
+                                       showlegend=False, hoverinfo="skip"))  # fmt: skip
+            for axis, colour in enumerate(("red", "green", "blue")):
+                tip = c + 0.45 * scale * rot[:, axis]
+                traces.append(go.Scatter3d(x=[c[0], tip[0]], y=[c[1], tip[1]], z=[c[2], tip[2]],
+                                           mode="lines", line={"color": colour, "width": 5},
+                                           showlegend=False, hoverinfo="skip"))  # fmt: skip
+        return traces
+
+    colours = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
+    paths = [
+        go.Scatter3d(x=tr.position[:, 0], y=tr.position[:, 1], z=tr.position[:, 2],
+                     mode="lines", name=label, line={"color": colours[k % 6], "width": 4},
+                     customdata=tr.t, hovertemplate="t = %{customdata:.2f} s<br>"
+                     "x %{x:.2f} m, y %{y:.2f} m, z %{z:.2f} m<extra>" + label + "</extra>")
+        for k, (label, tr) in enumerate(runs.items())
+    ]  # fmt: skip
+    first = moving(times[0])
+    moving_ids = list(range(len(paths), len(paths) + len(first)))
+    fig = go.Figure(
+        data=paths + first,
+        frames=[go.Frame(data=moving(tk), traces=moving_ids, name=f"{tk:.2f}") for tk in times],
+    )
+    lo, hi = _box(allpos, 0.6 * scale)
+    steps = [
+        {"method": "animate", "label": f"{tk:.1f}",
+         "args": [[f"{tk:.2f}"], {"mode": "immediate", "frame": {"duration": 0, "redraw": True},
+                                  "transition": {"duration": 0}}]}
+        for tk in times
+    ]  # fmt: skip
+    play = {"frame": {"duration": max(20, round(1000 * (t1 - t0) / frames)), "redraw": True},
+            "fromcurrent": True, "transition": {"duration": 0}}  # fmt: skip
+    fig.update_layout(
+        title=title,
+        scene={
+            "xaxis": {"title": {"text": "x north (m)"}, "range": [lo[0], hi[0]]},
+            "yaxis": {"title": {"text": "y east (m)"}, "range": [lo[1], hi[1]]},
+            "zaxis": {"title": {"text": "z down (m)"}, "range": [hi[2], lo[2]]},
+            "aspectmode": "manual",
+            "aspectratio": dict(zip("xyz", (hi - lo) / float(np.max(hi - lo)), strict=True)),
+        },
+        sliders=[{"steps": steps, "currentvalue": {"prefix": "t (s) = "}, "pad": {"t": 30}}],
+        updatemenus=[{"type": "buttons", "showactive": False, "x": 0.0, "y": 0.0,
+                      "xanchor": "left", "yanchor": "top",
+                      "buttons": [{"label": "play", "method": "animate", "args": [None, play]},
+                                  {"label": "pause", "method": "animate",
+                                   "args": [[None], {"mode": "immediate",
+                                                     "frame": {"duration": 0}}]}]}],
+        margin={"l": 0, "r": 0, "t": 40 if title else 10, "b": 0},
+        height=600,
+    )  # fmt: skip
     return fig
 
 

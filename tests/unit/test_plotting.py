@@ -3,13 +3,32 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.text import Text
+from matplotlib.transforms import Bbox
 from mpl_toolkits.mplot3d.art3d import Line3D
 
-from uv_casadi import InputError, Trajectory, VehicleModel, simulate
-from uv_casadi.plotting import plot_comparison, rotation_matrices
+from uv_casadi import (
+    PAPER_CASES,
+    InputError,
+    Trajectory,
+    VehicleModel,
+    VehicleParams,
+    build_model,
+    simulate,
+)
+from uv_casadi.plotting import (
+    continuous_euler,
+    plot_comparison,
+    plot_plan,
+    rotation_matrices,
+)
 
 ROUNDING = 1e-15
 
@@ -28,13 +47,21 @@ def test_trajectory_figure(models: dict[tuple[str, str], VehicleModel], tmp_path
 
 
 def test_comparison_figure(models: dict[tuple[str, str], VehicleModel]) -> None:
+    """One quantity per panel (12 states, 4 thrusts), each run in its colour, a legend of them."""
     trajs = {
         name: simulate(models[(name, "quaternion")], [14, 14, 22, 22], t_final=3.0)
         for name in ("ideal", "restoring")
     }
     fig = plot_comparison(trajs)
-    legend = fig.axes[0].get_legend()
-    assert legend is not None and len(legend.get_texts()) == 2
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == ["ideal", "restoring"]
+    panels = [ax for ax in fig.axes if ax.name != "3d"]
+    titles = [ax.get_title() for ax in panels]
+    assert titles[:3] == ["x (m)", "y (m)", "z (m)"] and titles[3] == "roll (deg)"
+    assert titles[-4:] == ["f1 (N)", "f2 (N)", "f3 (N)", "f4 (N)"] and len(panels) == 16
+    for ax in panels:  # one line per run, in the run's colour
+        colours = [line.get_color() for line in ax.lines if line.get_linestyle() == "-"]
+        assert colours == ["tab:blue", "tab:orange"], ax.get_title()
 
 
 def test_missing_folder_is_an_error_and_writes_nothing(
@@ -101,3 +128,179 @@ def test_drawn_body_frames_point_along_the_attitude() -> None:
             arrow = np.array([xs[1] - xs[0], ys[1] - ys[0], zs[1] - zs[0]])
             np.testing.assert_allclose(arrow / np.linalg.norm(arrow), expected,
                                        rtol=0, atol=ROUNDING)  # fmt: skip
+
+
+# -- readable figures -------------------------------------------------------------------
+
+
+def text_boxes(fig: Figure) -> list[tuple[str, Bbox]]:
+    """Every label drawn (titles, axis labels, tick labels in view, legend texts), with its
+    box on the canvas after a real draw."""
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    texts: list[Text] = [leg_text for leg in fig.legends for leg_text in leg.get_texts()]
+    suptitle = fig.get_suptitle()
+    texts += [t for t in fig.texts if t.get_text() == suptitle] if suptitle else []
+    for ax in fig.axes:
+        axes = [ax.xaxis, ax.yaxis, *([ax.zaxis] if hasattr(ax, "zaxis") else [])]
+        for axis in axes:
+            texts.append(axis.label)
+            lo, hi = sorted(axis.get_view_interval())
+            texts += [tick.label1 for tick in axis.get_major_ticks() if lo <= tick.get_loc() <= hi]
+        texts += [ax.title, *ax.texts]
+        legend = ax.get_legend()
+        if legend is not None:
+            texts += [*legend.get_texts(), legend.get_title()]
+    return [(t.get_text(), t.get_window_extent(renderer)) for t in texts
+            if t.get_visible() and t.get_text().strip()]  # fmt: skip
+
+
+def overlapping_labels(fig: Figure) -> list[tuple[str, str]]:
+    boxes = text_boxes(fig)
+    return [
+        (a, b)
+        for i, (a, box_a) in enumerate(boxes)
+        for b, box_b in boxes[i + 1 :]
+        if min(box_a.x1, box_b.x1) - max(box_a.x0, box_b.x0) > 1
+        and min(box_a.y1, box_b.y1) - max(box_a.y0, box_b.y0) > 1
+    ]
+
+
+@pytest.fixture(scope="module")
+def paper_runs() -> dict[str, dict[str, Trajectory]]:
+    """The paper's three cases in the three presets, 20 s: the runs of ``uv-casadi cases``."""
+    return {
+        case: {
+            p: simulate(build_model(terms=p), thrust, t_final=20.0)
+            for p in ("ideal", "restoring", "full")
+        }
+        for case, thrust in PAPER_CASES.items()
+    }
+
+
+def test_the_check_finds_overlapping_labels() -> None:
+    """The overlap check can fail: two labels drawn on each other are found."""
+    fig = Figure()
+    ax = fig.add_subplot()
+    ax.text(0.5, 0.5, "one label", transform=ax.transAxes)
+    ax.text(0.52, 0.5, "another", transform=ax.transAxes)
+    assert overlapping_labels(fig) == [("one label", "another")]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", list(PAPER_CASES))
+def test_no_two_labels_overlap(paper_runs: dict[str, dict[str, Trajectory]], case: str) -> None:
+    """The figures of ``uv-casadi cases`` (each run, and the comparison): no label on another."""
+    runs = paper_runs[case]
+    assert overlapping_labels(plot_comparison(runs, title=case)) == []
+    for preset, traj in runs.items():
+        assert overlapping_labels(traj.plot(title=f"{case} {preset}")) == [], preset
+
+
+def test_a_loop_is_continuous_in_pitch() -> None:
+    """Pure pitch moment, ideal model: theta = alpha t^2 / 2 through the loop, past 90 deg.
+
+    The stored Euler angles turn the pitch back at 90 deg and flip roll and yaw
+    by 180 deg; the continuous angles follow the closed form, with the one
+    change of branch where it passes 90 deg, at t = sqrt(pi / alpha).
+    """
+    params = VehicleParams()
+    alpha = (params.thrust_matrix() @ np.array(PAPER_CASES["case1"]))[4] / params.Iyy
+    traj = simulate(build_model(params, terms="ideal"), PAPER_CASES["case1"], t_final=6.0)
+    stored = traj.state[:, 3:6]
+    assert stored[:, 1].max() <= np.pi / 2 and np.ptp(stored[:, 0]) > 3.0  # the flip is there
+    angles, flips = continuous_euler(stored)
+    np.testing.assert_allclose(angles[:, 1], alpha * traj.t**2 / 2, rtol=0, atol=1e-8)
+    assert angles[-1, 1] > np.radians(250)
+    np.testing.assert_allclose(angles[:, [0, 2]], 0.0, rtol=0, atol=1e-8)
+    (at,) = traj.t[flips]
+    assert abs(at - np.sqrt(np.pi / alpha)) <= traj.dt
+    # the same attitudes
+    np.testing.assert_allclose(rotation_matrices(angles), rotation_matrices(stored),
+                               rtol=0, atol=1e-12)  # fmt: skip
+
+
+def test_a_turning_yaw_is_unwrapped(paper_runs: dict[str, dict[str, Trajectory]]) -> None:
+    """Case 2 in the restoring model turns many times: the stored yaw saw-tooths, the drawn
+    one does not (no jump above pi between samples, 0.1 rad here), and is the same attitude."""
+    traj = paper_runs["case2"]["restoring"]
+    stored = traj.state[:, 3:6]
+    assert np.max(np.abs(np.diff(stored[:, 2]))) > np.pi  # wrapped
+    angles, _ = continuous_euler(stored)
+    assert np.max(np.abs(np.diff(angles, axis=0))) < 0.1
+    assert angles[-1, 2] < -10 * np.pi  # over five turns to port
+    np.testing.assert_allclose(rotation_matrices(angles), rotation_matrices(stored),
+                               rtol=0, atol=1e-9)  # fmt: skip
+    fig = traj.plot()
+    yaw = next(line for line in fig.axes[2].lines if line.get_label() == "yaw")
+    drawn = np.asarray(yaw.get_ydata(), dtype=float)
+    assert np.max(np.abs(np.diff(drawn))) < np.degrees(0.1)
+
+
+def legend_texts(ax: Axes) -> list[str]:
+    legend = ax.get_legend()
+    assert legend is not None
+    return [t.get_text() for t in legend.get_texts()]
+
+
+def plan_like(thrust_scale: float) -> Trajectory:
+    """A trajectory of smooth thrusts of about ``thrust_scale`` N (as a plan's)."""
+    t = np.linspace(0.0, 20.0, 101)
+    thrust = thrust_scale * np.column_stack([np.sin(t / 3 + k) for k in range(4)])
+    state = np.zeros((len(t), 12))
+    state[:, 0] = t / 2
+    return Trajectory(t=t, state=state, thrust=thrust)
+
+
+def test_thrust_axis_is_scaled_to_the_thrusts_with_the_bounds_marked() -> None:
+    """Thrusts of 3 N under bounds of +-40 N: the axis spans the thrusts (not 80 N) and the
+    legend names the bounds as off scale; thrusts reaching 38 N show the bounds in view."""
+    small = plan_like(3.0)
+    fig = plot_plan(small, thrust_bounds=(-40, 40))
+    ax = fig.axes[-1]
+    lo, hi = ax.get_ylim()
+    assert np.ptp(small.thrust) < hi - lo < 1.5 * np.ptp(small.thrust)
+    assert "bounds -40 / 40 N (off scale)" in legend_texts(ax)
+    big = plan_like(38.0)
+    ax = plot_plan(big, thrust_bounds=(-40, 40)).axes[-1]
+    lo, hi = ax.get_ylim()
+    assert lo < -40 and hi > 40 and hi - lo < 1.5 * np.ptp(big.thrust)
+    bounds = [np.asarray(line.get_ydata(), dtype=float)[0] for line in ax.lines
+              if line.get_label() == "bound"]  # fmt: skip
+    assert bounds == [-40.0]  # the first bound line is labelled, both are drawn
+    assert sum(1 for line in ax.lines if line.get_linestyle() == "--" and
+               np.ptp(np.asarray(line.get_ydata(), dtype=float)) == 0) >= 2  # fmt: skip
+
+
+def test_the_vehicle_s_bounds_are_marked_by_default(
+    models: dict[tuple[str, str], VehicleModel],
+) -> None:
+    model = build_model(VehicleParams(thrust_min=-30.0, thrust_max=30.0), terms="restoring")
+    traj = simulate(model, [1, 2, 3, 4], t_final=1.0)
+    assert "bounds -30 / 30 N (off scale)" in legend_texts(traj.plot().axes[-1])
+
+
+def box_sides(ax: Any) -> np.ndarray:
+    return np.array([np.ptp(ax.get_xlim3d()), np.ptp(ax.get_ylim3d()), np.ptp(ax.get_zlim3d())])
+
+
+def test_the_3d_box_is_fitted_to_what_it_shows(
+    paper_runs: dict[str, dict[str, Trajectory]],
+) -> None:
+    """Case 2: the restoring path climbs 175 m, the ideal and full ones stay within 15 m.
+
+    Each group of a size gets its own box, as large as its paths and the hulls
+    drawn on them, at equal scale on the axes (the box's aspect is its sides').
+    """
+    runs = paper_runs["case2"]
+    fig = plot_comparison(runs)
+    boxes = [ax for ax in fig.axes if ax.name == "3d"]
+    assert [ax.get_title() for ax in boxes] == ["ideal, full", "restoring"]
+    for ax, group in zip(boxes, (("ideal", "full"), ("restoring",)), strict=True):
+        extent = max(np.max(np.ptp(runs[k].position, axis=0)) for k in group)
+        sides = box_sides(ax)
+        assert extent < sides.max() < 1.3 * extent + 2.0, (group, sides, extent)
+        aspect = np.asarray(ax.get_box_aspect(), dtype=float)
+        np.testing.assert_allclose(aspect / aspect.max(),
+                                   sides / sides.max(), rtol=1e-6, atol=0)  # fmt: skip

@@ -106,6 +106,23 @@ class PlanResult:
     method: str = ""
     solution: PlanSolution | None = field(default=None, repr=False)
 
+    def plot(self, path: Any = None, **kwargs: Any) -> Any:
+        """The plan's figure: :func:`uv_casadi.plotting.plot_plan` of :attr:`trajectory`.
+
+        The target is the one solved for (when :attr:`solution` is there);
+        pass ``obstacles=`` to draw them, ``thrust_bounds=`` to mark other
+        bounds than the vehicle's.
+        """
+        from ..plotting import plot_plan
+
+        if self.solution is not None:
+            kwargs.setdefault("target", self.solution.target)
+        return plot_plan(self.trajectory, path, **kwargs)
+
+    def animate(self, path: Any = None, **kwargs: Any) -> Any:
+        """The plan in motion: :meth:`Trajectory.animate` of :attr:`trajectory`."""
+        return self.trajectory.animate(path, **kwargs)
+
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary."""
         return {

@@ -23,6 +23,8 @@ from ..model.vehicle import EULER_STATE_NAMES
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
+    from ..plotting import TrajectoryAnimation
+
 __all__ = [
     "STATE_NAMES",
     "Trajectory",
@@ -318,3 +320,47 @@ class Trajectory:
         from ..plotting import plot_trajectory
 
         return plot_trajectory(self, path=path, **kwargs)
+
+    def plot_3d(
+        self,
+        path: str | os.PathLike[str] | None = None,
+        *,
+        interactive: bool = False,
+        **kwargs: Any,
+    ) -> Any:
+        """The 3-D path alone: a matplotlib figure, or with ``interactive=True`` a plotly one.
+
+        ``interactive=False``: :func:`uv_casadi.plotting.plot_path` (``path``
+        saves it).  ``interactive=True``: :func:`uv_casadi.plotting.interactive_path`,
+        to rotate and scrub through time in a notebook (needs plotly:
+        ``pip install 'uv_casadi[notebooks]'``; ``path`` writes its HTML).
+
+        Raises
+        ------
+        ImportError
+            ``interactive=True`` without plotly, naming the extra.
+        """
+        from ..plotting import interactive_path, plot_path
+
+        if not interactive:
+            return plot_path(self, path=path, **kwargs)
+        fig = interactive_path(self, **kwargs)
+        if path is not None:
+            from ..files import write_text_atomic
+
+            write_text_atomic(path, lambda fh: fh.write(fig.to_html(include_plotlyjs=True)))
+        return fig
+
+    def animate(
+        self, path: str | os.PathLike[str] | None = None, **kwargs: Any
+    ) -> TrajectoryAnimation:
+        """The vehicle moving along the path: hull, body frame, thrust arrows, clock.
+
+        See :func:`uv_casadi.plotting.animate_trajectory` (``fps``, ``speed``,
+        ``title``...); ``path`` saves a ``.gif`` (or an ``.mp4`` with ffmpeg)
+        atomically.  Returns the :class:`~uv_casadi.plotting.TrajectoryAnimation`
+        (a matplotlib ``FuncAnimation``), which plays inline in Jupyter.
+        """
+        from ..plotting import animate_trajectory
+
+        return animate_trajectory(self, path=path, **kwargs)
