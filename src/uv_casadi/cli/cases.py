@@ -12,7 +12,14 @@ from typing import Any
 import numpy as np
 
 from ..errors import SimulationError
-from .common import EXIT_OK, Command, NumericalFailureError, check_out_dir, thrust_label
+from .common import (
+    EXIT_OK,
+    Command,
+    NumericalFailureError,
+    UsageError,
+    check_out_dir,
+    thrust_label,
+)
 from .output import print_json, sidecar_record, write_error, write_with_sidecar
 from .parser import CASE_MODELS
 from .vehicle import model_from_args, params_from_args
@@ -42,7 +49,9 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
     out_dir = Path(args.out_dir)
     presets = list(dict.fromkeys(args.model or CASE_MODELS))  # each once
-    check_out_dir("--out-dir", args.out_dir, _file_names(presets, PAPER_CASES, args.no_plot))
+    movie = _animation_format(args.animate)
+    names = _file_names(presets, PAPER_CASES, args.no_plot, movie)
+    check_out_dir("--out-dir", args.out_dir, names)
     params = params_from_args(args)
     models = {preset: model_from_args(args, preset, params) for preset in presets}
     compiled = False if args.no_compile else None
@@ -72,6 +81,9 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
             if not args.no_plot:
                 plot = partial(traj.plot, title=title)
                 files.append(write_with_sidecar(f"{stem}.png", plot, record, flag="--out-dir"))
+            if movie:
+                move = partial(traj.animate, title=title)
+                files.append(write_with_sidecar(f"{stem}.{movie}", move, record, flag="--out-dir"))
             rows.append(
                 {"case": case, "model": preset, "thrust": list(thrust), **traj.summary(),
                  "files": files}
@@ -95,12 +107,33 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return EXIT_OK
 
 
-def _file_names(presets: list[str], cases: Iterable[str], no_plot: bool) -> list[str]:
+def _animation_format(text: str | None) -> str | None:
+    """``--animate``'s format: ``gif`` or ``mp4`` (any case; mp4 needs ffmpeg), or None."""
+    if text is None:
+        return None
+    fmt = text.lower().lstrip(".")
+    if fmt not in ("gif", "mp4"):
+        raise UsageError.for_flag(
+            "--animate", f"names the animations' format: gif or mp4, got {text!r}"
+        )
+    from matplotlib.animation import writers
+
+    if fmt == "mp4" and not writers.is_available("ffmpeg"):
+        raise UsageError.for_flag(
+            "--animate", "mp4 needs ffmpeg, which is not installed; use gif instead"
+        )
+    return fmt
+
+
+def _file_names(
+    presets: list[str], cases: Iterable[str], no_plot: bool, movie: str | None = None
+) -> list[str]:
     """The files a run writes in ``--out-dir`` (each with its sidecar)."""
     names = []
     for case in cases:
         for preset in presets:
             names += [f"{case}_{preset}.csv"] + ([] if no_plot else [f"{case}_{preset}.png"])
+            names += [f"{case}_{preset}.{movie}"] if movie else []
         if len(presets) > 1 and not no_plot:
             names.append(f"{case}_compare.png")
     return names
@@ -122,8 +155,10 @@ def _print_table(args: argparse.Namespace, rows: list[dict[str, Any]], out_dir: 
             f"{x:9.2f} {y:9.2f} {z:9.2f} {roll:8.2f} {pitch:8.2f} {yaw:8.2f} {r['speed']:12.3f}"
         )
     print("(angles in degrees, wrapped to (-180, 180]; z is down)")
+    also = [] if args.no_plot else ["figures"]
+    also += ["animations"] if args.animate else []
     print(f"wrote {len(rows)} CSV{'s' if len(rows) != 1 else ''} "
-          f"{'' if args.no_plot else 'and figures '}to {out_dir}/")  # fmt: skip
+          f"{''.join(f'and {a} ' for a in also)}to {out_dir}/")  # fmt: skip
 
 
 COMMAND = Command(execute=execute, flags=flags)

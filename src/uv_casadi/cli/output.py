@@ -26,6 +26,7 @@ from .common import PROG, UsageError
 
 __all__ = [
     "FilePath",
+    "check_animation",
     "command_line",
     "csv_stream",
     "print_json",
@@ -70,6 +71,25 @@ def sidecar_record(argv: Sequence[str], model: Any = None, **sections: Any) -> d
         record["current"] = list(model.params.current) if "current" in model.terms else None
     record.update(sections)
     return record
+
+
+def check_animation(flag: str, path: FilePath | None) -> None:
+    """An animation file's suffix (``.gif``, or ``.mp4`` with ffmpeg there), before any work.
+
+    Raises
+    ------
+    UsageError
+        Naming ``flag``: another suffix, or ``.mp4`` without ffmpeg
+        (:func:`uv_casadi.plotting.check_animation_path`).
+    """
+    if path is None:
+        return
+    from ..plotting import check_animation_path
+
+    try:
+        check_animation_path(path)
+    except InputError as exc:
+        raise UsageError.for_flag(flag, exc.detail) from None
 
 
 def write_error(flag: str, path: FilePath, exc: InputError | OSError) -> UsageError:

@@ -29,6 +29,11 @@ X0_HELP = (
 
 PLOT_HELP = "write the figure here: .png, .pdf or .svg, as the suffix says (and a .json sidecar)"
 
+ANIMATE_HELP = (
+    "write an animation of the vehicle here: .gif, or .mp4 if ffmpeg is installed (and a "
+    ".json sidecar); real time, 15 frames per second"
+)
+
 
 class Parser(argparse.ArgumentParser):
     """An :class:`argparse.ArgumentParser` whose errors raise :class:`~.common.UsageError`."""
@@ -191,6 +196,7 @@ def _simulate(cmd: CommandFlags) -> None:
     cmd.value("--x0", help=X0_HELP)
     cmd.value("--out", help="write the trajectory CSV here (and a .json sidecar)")
     cmd.value("--plot", help=PLOT_HELP)
+    cmd.value("--animate", help=ANIMATE_HELP)
     _json_option(cmd)
 
 
@@ -207,6 +213,11 @@ def _cases(cmd: CommandFlags) -> None:
     cmd.value("--t-final", type=float, default=20.0, help="duration (s), default 20")
     cmd.value("--dt", type=float, default=0.01, help="RK4 step (s), default 0.01")
     cmd.switch("--no-plot", help="write the CSVs only")
+    cmd.value(
+        "--animate",
+        help="also animate each run: gif or mp4 (mp4 needs ffmpeg), written as "
+        "<case>_<model>.gif beside its CSV",
+    )
     _params_options(cmd)
     cmd.switch("--no-compile", help="interpreted integrator")
     _json_option(cmd)
@@ -271,6 +282,7 @@ def _plan(cmd: CommandFlags) -> None:
     _params_options(cmd)
     cmd.value("--out", help="write the plan's trajectory CSV (and a .json sidecar)")
     cmd.value("--plot", help=PLOT_HELP)
+    cmd.value("--animate", help=ANIMATE_HELP)
     _json_option(cmd)
 
 

@@ -25,7 +25,7 @@ from .common import (
     floats,
     state_from_degrees,
 )
-from .output import print_json, sidecar_record, write_with_sidecar
+from .output import check_animation, print_json, sidecar_record, write_with_sidecar
 from .vehicle import model_flags, model_from_args
 
 __all__ = ["COMMAND", "execute", "flags"]
@@ -95,7 +95,8 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
             f"weighs the duration in the energy objective with --free-time; it {needs}",
         )
     time_weight = 1.0 if args.time_weight is None else args.time_weight
-    check_outputs([("--out", args.out), ("--plot", args.plot)])
+    check_animation("--animate", args.animate)
+    check_outputs([("--out", args.out), ("--plot", args.plot), ("--animate", args.animate)])
     model = model_from_args(args)
     t_build = time.perf_counter()
     planner = Planner(
@@ -161,6 +162,9 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
             plot_plan, traj, obstacles=obstacles, target=target, thrust_bounds=bounds, title=title
         )
         written.append(write_with_sidecar(args.plot, draw, record, flag="--plot"))
+    if args.animate:
+        move = partial(traj.animate, title=f"plan to {args.target} ({model.name})")
+        written.append(write_with_sidecar(args.animate, move, record, flag="--animate"))
     if args.json:
         print_json({**summary, "status": "ok", "command": "plan",
                     **{k: v for k, v in traj.summary().items() if k != "t_final"},

@@ -5,8 +5,9 @@ A run of more than :data:`STREAM_STEPS` steps is simulated in pieces of
 each piece's rows are appended to the temporary file of ``--out``'s atomic
 write (the same bytes as :meth:`~uv_casadi.simulation.results.Trajectory.to_csv`
 of the whole run), ``--plot`` draws a copy of at most :data:`PLOT_ROWS`
-rows (every k-th, and the last), and the final state comes from the last
-piece, so memory stays that of one piece however long the run.
+rows (every k-th, and the last), ``--animate`` shows the same copy, and the
+final state comes from the last piece, so memory stays that of one piece
+however long the run.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from .common import (
     state_from_degrees,
     thrust_label,
 )
-from .output import csv_stream, print_json, sidecar_record, write_with_sidecar
+from .output import check_animation, csv_stream, print_json, sidecar_record, write_with_sidecar
 from .vehicle import model_flags, model_from_args
 
 __all__ = ["CHUNK_STEPS", "COMMAND", "PLOT_ROWS", "STREAM_STEPS", "execute", "flags"]
@@ -65,7 +66,7 @@ def flags(args: argparse.Namespace) -> dict[str, str]:
 
 
 def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    """Simulate, write ``--out``/``--plot`` with sidecars, print the end state or JSON."""
+    """Simulate, write ``--out``/``--plot``/``--animate`` with sidecars, print the end or JSON."""
     from ..simulation.runner import read_thrust_file, simulate
 
     x0 = state_from_degrees("--x0", args.x0) if args.x0 else None
@@ -73,7 +74,8 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise UsageError.for_flag(
             "--t-final", "not allowed with --thrust-file (the run ends at its last t)"
         )
-    check_outputs([("--out", args.out), ("--plot", args.plot)])
+    check_animation("--animate", args.animate)
+    check_outputs([("--out", args.out), ("--plot", args.plot), ("--animate", args.animate)])
     t_build = time.perf_counter()
     model = model_from_args(args)
     thrust: Any
@@ -111,6 +113,10 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         title = f"{model.name}, thrust {thrust_label(drawn.thrust[0])}"
         draw = partial(drawn.plot, title=title)
         written.append(write_with_sidecar(args.plot, draw, record, flag="--plot"))
+    if args.animate:
+        title = f"{model.name}, thrust {thrust_label(drawn.thrust[0])}"
+        move = partial(drawn.animate, title=title)
+        written.append(write_with_sidecar(args.animate, move, record, flag="--animate"))
     write_s = time.perf_counter() - t_write
     if args.json:
         print_json(
