@@ -566,7 +566,7 @@ def parse_study(
     thrust = _thrust(st.get("thrust"), n_thr, bad)
 
     layout = parameter_layout(n_thr)
-    vary_table = data.get("vary", {})
+    vary_table = _flatten(data.get("vary", {}))
     vary = []
     seen: dict[str, str] = {}
     for key, spec in vary_table.items():
@@ -608,6 +608,21 @@ def parse_study(
 
     check_memory("samples", 8.0 * study.n_cases * (layout.size + 12 + n_thr) * 2, "the cases")
     return study
+
+
+def _flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``[vary]`` with bare dotted keys (``hydrodynamics.cd_axial = {...}``, which TOML
+    nests) as the quoted keys they stand for."""
+    out: dict[str, Any] = {}
+    names = set(DISTRIBUTIONS + GRID_AXES + MODIFIERS)
+    for key, value in table.items():
+        name = prefix + key
+        nested = isinstance(value, Mapping) and value and not names & set(value)
+        if nested and all(isinstance(v, Mapping) for v in value.values()):
+            out.update(_flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
 
 
 def _near(name: str, known: Sequence[str] | Mapping[str, Any]) -> str:

@@ -183,3 +183,12 @@ def test_parse_study_from_a_mapping_and_errors_of_the_file_itself(tmp_path: Path
         load_study(write(tmp_path, "[study\n"))
     with pytest.raises(InputError, match="cannot read"):
         load_study(tmp_path / "missing.toml")
+
+
+def test_bare_dotted_keys_are_the_quoted_keys(tmp_path: Path) -> None:
+    quoted = load_study(write(tmp_path, MONTE_CARLO)).cases()
+    bare = MONTE_CARLO.replace('"hydrodynamics.cd_axial"', "hydrodynamics.cd_axial")
+    assert "\nhydrodynamics.cd_axial = {" in bare
+    np.testing.assert_array_equal(
+        load_study(write(tmp_path, bare, "bare.toml")).cases().p, quoted.p
+    )
