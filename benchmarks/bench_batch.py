@@ -205,7 +205,7 @@ def part2(n_cases: int, chunk: int) -> None:
 
         with (
             LocalCluster(
-                n_workers=cores, threads_per_worker=1, processes=True, dashboard_address=None
+                n_workers=cores, threads_per_worker=1, processes=True, dashboard_address=":0"
             ) as cluster,
             Client(cluster) as client,
         ):

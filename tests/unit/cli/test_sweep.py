@@ -115,7 +115,7 @@ def test_sweep_on_a_dask_scheduler_by_address(
     distributed = pytest.importorskip("dask.distributed")
     study = write(tmp_path)
     with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
     ) as cluster:
         out = tmp_path / "dask.parquet"
         ran = run(capsys, "sweep", str(study), "--out", str(out), "--scheduler",

@@ -239,7 +239,7 @@ def test_without_the_extra_the_package_imports_and_says_which(
 def cluster() -> Iterator[Any]:
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
     ) as local:
         yield local
 
@@ -289,7 +289,7 @@ def test_dask_worker_killed_mid_sweep_loses_nothing(tmp_path: Path) -> None:
     killed: list[int] = []
     with (
         distributed.LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
         ) as local,
         distributed.Client(local) as client,
     ):
