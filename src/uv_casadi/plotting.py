@@ -653,6 +653,24 @@ def plot_comparison(
     return fig
 
 
+def _draw_obstacles(ax: Any, obstacles: Any, target: Any) -> list[np.ndarray]:
+    """Spheres (k, 4) as red wire frames and the target's position as a star; their extremes."""
+    pts = []
+    obs = np.asarray(obstacles, dtype=float).reshape(-1, 4) if np.size(obstacles) else ()
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
+    for c in obs:
+        xs = c[0] + c[3] * np.cos(u) * np.sin(v)
+        ys = c[1] + c[3] * np.sin(u) * np.sin(v)
+        zs = c[2] + c[3] * np.cos(v)
+        ax.plot_wireframe(xs, ys, zs, color="tab:red", alpha=0.35, linewidth=0.6)
+        pts.append(np.array([c[:3] - c[3], c[:3] + c[3]]))
+    if target is not None:
+        tgt = np.asarray(target, dtype=float)
+        ax.scatter(*tgt[:3], color="k", marker="*", s=80, label="target")
+        pts.append(tgt[None, :3])
+    return pts
+
+
 def plot_plan(
     traj: Trajectory,
     path: str | os.PathLike[str] | None = None,
@@ -688,24 +706,7 @@ def plot_plan(
     """
     fig, ax3, axes = _single_layout()
     _draw_path_3d(ax3, traj, frames=frames, vehicle_length=1.2)
-    pts = [traj.position]
-    obs = (
-        np.asarray(obstacles, dtype=float).reshape(-1, 4)
-        if np.size(obstacles)
-        else np.zeros((0, 4))
-    )
-    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
-    for c in obs:
-        xs = c[0] + c[3] * np.cos(u) * np.sin(v)
-        ys = c[1] + c[3] * np.sin(u) * np.sin(v)
-        zs = c[2] + c[3] * np.cos(v)
-        ax3.plot_wireframe(xs, ys, zs, color="tab:red", alpha=0.35, linewidth=0.6)
-        pts.append(np.array([c[:3] - c[3], c[:3] + c[3]]))
-    if target is not None:
-        tgt = np.asarray(target, dtype=float)
-        ax3.scatter(*tgt[:3], color="k", marker="*", s=80, label="target")
-        pts.append(tgt[None, :3])
-    allpts = np.vstack(pts)
+    allpts = np.vstack([traj.position, *_draw_obstacles(ax3, obstacles, target)])
     scale = _frame_scale(allpts, 1.2)
     _finish_3d(ax3, allpts, pad=0.6 * scale)
     _draw_series(axes, traj, _thrust_bounds(traj, thrust_bounds))
@@ -732,10 +733,12 @@ class TrajectoryAnimation(FuncAnimation):
 
     Attributes
     ----------
-    frame_index : numpy.ndarray of int, shape (n_frames,)
-        The trajectory's row drawn in each frame.
     frame_times : numpy.ndarray, shape (n_frames,)
         The trajectory's time (s) of each frame.
+    frame_index : numpy.ndarray of int, shape (n_frames,)
+        The row at or before each frame's time: its thrust is drawn (zero-order
+        hold).  The pose is the row's on a row, else interpolated between the
+        rows around (position linearly, attitude by slerp).
     fps : int
         Frames per second of the playback.
     figure : matplotlib.figure.Figure
@@ -859,6 +862,8 @@ def animate_trajectory(
     vehicle_length: float | None = None,
     figsize: tuple[float, float] = (7.0, 6.0),
     dpi: int = 80,
+    obstacles: Any = (),
+    target: Any = None,
 ) -> TrajectoryAnimation:
     """The vehicle moving along its path: hull, body frame, thrust arrows and a clock.
 
@@ -870,9 +875,9 @@ def animate_trajectory(
         ``.mp4`` when ffmpeg is installed), atomically.
     fps : int, optional
         Frames per second, 1 to 60 (default 15): the trajectory is shown
-        every ``speed / fps`` seconds of its time (its row at or before that
-        time), and at its end; a 5 s run at 15 fps is 76 frames whatever its
-        step.
+        every ``speed / fps`` seconds of its time, and at its end; a 5 s run
+        at 15 fps is 76 frames whatever its step (between the rows of a
+        coarse grid, a plan's, the pose is interpolated).
     speed : float, optional
         Seconds of the trajectory per second of playback (default 1: real time).
     title : str, optional
@@ -884,6 +889,10 @@ def animate_trajectory(
         Inches.
     dpi : int, optional
         Resolution of the frames (pixels per inch).
+    obstacles : array_like, shape (k, 4), optional
+        Spheres ``x, y, z, r`` (m) drawn still, as red wire frames (a plan's).
+    target : array_like, optional
+        A target pose, its position drawn as a black star.
 
     Returns
     -------
@@ -922,13 +931,22 @@ def animate_trajectory(
     pos = traj.position
     scale = _frame_scale(pos, vehicle_length or true_length)  # the drawn hull length (m)
     grow = scale / true_length
+    from scipy.spatial.transform import Rotation, Slerp
+
     t = traj.t
     eps = 1e-9 * (t[-1] - t[0])
     times = np.arange(t[0], t[-1] + eps, speed / fps)
+    if times[-1] < t[-1] - eps:  # the last frame shows the end
+        times = np.append(times, t[-1])
     index = np.searchsorted(t, times + eps, side="right") - 1
-    if index[-1] != len(t) - 1:  # the last frame shows the end
-        index = np.append(index, len(t) - 1)
-    rots = rotation_matrices(traj.state[index, 3:6])
+    # between rows (a plan's grid is coarser than the frames): position linear, attitude by
+    # slerp; on a row, the row's own
+    centres = np.column_stack([np.interp(times, t, traj.position[:, j]) for j in range(3)])
+    turn = Slerp(t, Rotation.from_matrix(rotation_matrices(traj.state[:, 3:6])))
+    rots = turn(np.clip(times, t[0], t[-1])).as_matrix()
+    on_row = np.abs(times - t[index]) <= eps
+    centres[on_row] = traj.position[index[on_row]]
+    rots[on_row] = rotation_matrices(traj.state[index[on_row], 3:6])
     thr_pos, thr_dir = _thruster_geometry(traj, true_length)
     f_max = float(np.max(np.abs(traj.thrust))) or 1.0
 
@@ -950,20 +968,20 @@ def animate_trajectory(
     fig.subplots_adjust(left=0.0, right=0.94, bottom=0.02, top=0.95)
     ax: Any = fig.add_subplot(axes_class=PathAxes3D)
     ax.plot(*pos.T, color="0.6", ls=":", lw=1.0)
+    shown = [pos, *_draw_obstacles(ax, obstacles, target)]
     (done,) = ax.plot([], [], [], color="tab:purple", lw=1.6)
     hull = [ax.plot([], [], [], color="0.2", lw=1.6)[0] for _ in outlines]
     body = [ax.plot([], [], [], color=c, lw=1.6)[0] for c in ("tab:red", "tab:green", "tab:blue")]
     arrows = [ax.plot([], [], [], color="tab:orange", lw=2.2, marker="o", ms=3.5, markevery=[1])[0]
               for _ in thr_pos]  # fmt: skip
     clock = ax.text2D(0.02, 0.97, "", transform=ax.transAxes, fontsize=11, family="monospace")
-    _finish_3d(ax, pos, pad=0.6 * scale)
+    _finish_3d(ax, np.vstack(shown), pad=0.6 * scale)
     ax.set_title(title or "", fontsize=10)
     drawn = [np.zeros((3, 0)) for _ in outlines]
 
     def draw(k: int) -> list[Any]:
-        i, rot = int(index[k]), rots[k]
-        c = pos[i]
-        done.set_data_3d(*pos[: i + 1].T)
+        i, rot, c = int(index[k]), rots[k], centres[k]
+        done.set_data_3d(*np.column_stack([pos[: i + 1].T, c[:, None]]))
         for j, (line, outline) in enumerate(zip(hull, outlines, strict=True)):
             drawn[j] = c[:, None] + rot @ outline
             line.set_data_3d(*drawn[j])
@@ -973,14 +991,14 @@ def animate_trajectory(
             head = c + rot @ (thr_pos[j] * grow)  # the thruster, pushed along its direction
             tail = head - rot @ thr_dir[j] * (0.5 * scale * traj.thrust[i, j] / f_max)
             line.set_data_3d(*np.column_stack([tail, head]))
-        clock.set_text(f"t = {t[i]:6.2f} s")
+        clock.set_text(f"t = {times[k]:6.2f} s")
         return [done, *hull, *body, *arrows, clock]
 
     draw(0)
     anim = TrajectoryAnimation(fig, draw, frames=len(index), interval=1000.0 / fps, blit=False,
                                repeat=True)  # fmt: skip
     anim.frame_index = index
-    anim.frame_times = t[index]
+    anim.frame_times = times
     anim.fps = fps
     anim.figure = fig
     anim.moving = [done, *hull, *body, *arrows, clock]

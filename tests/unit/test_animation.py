@@ -58,6 +58,27 @@ def test_the_hull_is_where_the_vehicle_is(run: Trajectory, k: int) -> None:
     assert np.linalg.norm(run.position[other] - centre) > 0.05
 
 
+def test_between_coarse_rows_the_pose_is_interpolated() -> None:
+    """A plan-like grid of 1 s, shown at 4 frames per second: half way from a row facing
+    north at x = 0 to one facing east at x = 2, the hull is at x = 1 facing north-east."""
+    t = np.array([0.0, 1.0, 2.0])
+    state = np.zeros((3, 12))
+    state[:, 0] = [0.0, 2.0, 4.0]
+    state[1:, 5] = np.pi / 2
+    traj = Trajectory(t=t, state=state, thrust=np.array([[1.0] * 4, [2.0] * 4, [2.0] * 4]))
+    anim = traj.animate(fps=4)
+    np.testing.assert_allclose(anim.frame_times, np.arange(9) / 4, rtol=0, atol=1e-12)
+    assert list(anim.frame_index) == [0, 0, 0, 0, 1, 1, 1, 1, 2]
+    anim.draw_frame(2)  # t = 0.5 s
+    centre, nose = anim.hull_axis()
+    np.testing.assert_allclose(centre, [1.0, 0.0, 0.0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(nose, [np.sqrt(0.5), np.sqrt(0.5), 0.0], rtol=0, atol=1e-12)
+    anim.draw_frame(4)  # t = 1 s: on a row
+    centre, nose = anim.hull_axis()
+    np.testing.assert_allclose(centre, [2.0, 0.0, 0.0], rtol=0, atol=0)
+    np.testing.assert_allclose(nose, [0.0, 1.0, 0.0], rtol=0, atol=1e-15)
+
+
 def test_a_gif_holds_every_frame(run: Trajectory, tmp_path: Path) -> None:
     path = tmp_path / "run.gif"
     anim = run.animate(path, fps=10)

@@ -163,7 +163,8 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         )
         written.append(write_with_sidecar(args.plot, draw, record, flag="--plot"))
     if args.animate:
-        move = partial(traj.animate, title=f"plan to {args.target} ({model.name})")
+        move = partial(traj.animate, title=f"plan to {args.target} ({model.name})",
+                       obstacles=obstacles, target=target)  # fmt: skip
         written.append(write_with_sidecar(args.animate, move, record, flag="--animate"))
     if args.json:
         print_json({**summary, "status": "ok", "command": "plan",

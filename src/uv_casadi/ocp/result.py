@@ -120,7 +120,13 @@ class PlanResult:
         return plot_plan(self.trajectory, path, **kwargs)
 
     def animate(self, path: Any = None, **kwargs: Any) -> Any:
-        """The plan in motion: :meth:`Trajectory.animate` of :attr:`trajectory`."""
+        """The plan in motion: :meth:`Trajectory.animate` of :attr:`trajectory`.
+
+        The target is the one solved for (when :attr:`solution` is there);
+        pass ``obstacles=`` to draw them.
+        """
+        if self.solution is not None:
+            kwargs.setdefault("target", self.solution.target)
         return self.trajectory.animate(path, **kwargs)
 
     def summary(self) -> dict[str, Any]:

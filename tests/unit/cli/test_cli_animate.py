@@ -48,15 +48,10 @@ def test_plan_animates_the_plan(capsys: pytest.CaptureFixture[str], tmp_path: Pa
     ran = run(capsys, *PLAN, "--out", str(csv), "--animate", str(gif))
     assert ran.code == 0, ran.err
     assert f"wrote {gif}" in ran.out
-    # 4 s at 15 frames per second, but a plan of 20 intervals has 21 rows: the GIF holds
-    # each row once, shown for as many frames as fall on it (identical frames are merged)
-    assert len(Trajectory.from_csv(csv)) == 21 == gif_frames(gif)
-    with Image.open(gif) as image:
-        total = 0
-        for k in range(21):
-            image.seek(k)
-            total += image.info["duration"]
-    assert 0.9 * 61 * 70 <= total <= 61 * 70  # 61 frames of 1/15 s, in GIF units of 10 ms
+    # 4 s at 15 frames per second: 61 frames, though the plan has 21 rows (a pose between
+    # two is interpolated)
+    assert len(Trajectory.from_csv(csv)) == 21
+    assert gif_frames(gif) == 61
     assert json.loads((tmp_path / "plan.gif.json").read_text())["planner"]["intervals"] == 20
 
 
