@@ -310,7 +310,6 @@ def run_study(
     n_workers = os.cpu_count() or 1 if workers is None else check_integer(
         "workers", workers, minimum=1
     )  # fmt: skip
-    kind, client, own_client = _scheduler(scheduler)
     if progress is True:
         report: Callable[[int, int], None] | None = TextProgress()
     elif progress is None or progress is False:
@@ -319,7 +318,10 @@ def run_study(
         report = progress
     else:
         raise InputError("progress", f"must be True, False, None or a callable, got {progress!r}")
+    kind, client, own_client = _scheduler(scheduler)
     try:
+        if client is not None:  # before any file is touched
+            _check_workers(client)
         parts = _parts_dir(dest)
         traj = _traj_dir(dest) if study.record.trajectories else None
         fingerprint = study.fingerprint
@@ -538,6 +540,36 @@ def _execute(
     finally:
         for fut in live:
             fut.cancel()
+
+
+def _worker_version() -> str:
+    """Run on each Dask worker (unpickling it imports this module there): its version."""
+    from .. import __version__
+
+    return __version__
+
+
+def _check_workers(client: Any) -> None:
+    """Every worker imports this package, at this version (else the rows could differ)."""
+    from .. import __version__
+
+    try:
+        versions = client.run(_worker_version)
+    except Exception as exc:
+        raise InputError(
+            "scheduler",
+            f"the Dask workers cannot import uv_casadi ({type(exc).__name__}: {exc}); install "
+            f"it on them: {EXTRA}",
+        ) from None
+    if not versions:
+        raise InputError("scheduler", "has no workers")
+    other = {w: v for w, v in versions.items() if v != __version__}
+    if other:
+        raise InputError(
+            "scheduler",
+            f"has workers with another uv_casadi ({other}; here {__version__}): the rows "
+            "could differ; install the same version on them",
+        )
 
 
 def _take(it: Iterator[int], n: int) -> list[int]:

@@ -305,3 +305,26 @@ def test_dask_worker_killed_mid_sweep_loses_nothing(tmp_path: Path) -> None:
                            progress=kill_one)  # fmt: skip
     assert killed
     pd.testing.assert_frame_equal(result.table(), reference, check_exact=True)
+
+
+def _set_version(version: str) -> str:
+    import uv_casadi
+
+    old, uv_casadi.__version__ = uv_casadi.__version__, version
+    return old
+
+
+def test_dask_workers_of_another_version_are_refused(folder: Path, cluster: Any) -> None:
+    from dask.distributed import Client
+
+    study = load_study(write(folder, MONTE_CARLO))
+    with Client(cluster) as client:
+        old = next(iter(client.run(_set_version, "0.0.0-other").values()))
+        try:
+            with pytest.raises(InputError, match="another uv_casadi") as info:
+                run_study(study, folder / "versions.parquet", scheduler=client)
+        finally:
+            client.run(_set_version, old)
+    assert info.value.argument == "scheduler"
+    assert not (folder / "versions.parquet").exists()
+    assert not (folder / "versions.parquet.parts").exists()  # refused before any file
