@@ -320,6 +320,32 @@ def _sweep(cmd: CommandFlags) -> None:
     _json_option(cmd)
 
 
+def _identify(cmd: CommandFlags) -> None:
+    cmd.value("--data", required=True, help="recorded runs, comma-separated CSV files")
+    cmd.value(
+        "--estimate",
+        required=True,
+        help="numbers to fit, comma-separated keys of 'uv-casadi params' "
+        "(hydrodynamics.cd_axial, hydrodynamics.added_mass[0], thrusters.gain), and current "
+        "for a constant current per run",
+    )
+    cmd.value(
+        "--columns",
+        help="the files' column of each of ours, OURS=THEIRS pairs (t=time,z=depth,f1=port)",
+    )
+    cmd.value(
+        "--sensors",
+        help="sensors file (TOML, the closed loop's): each channel's noise "
+        "(default: the closed loop's default sensors)",
+    )
+    cmd.value("--bounds", help="NAME=LOW:HIGH pairs, SI (default: >= 0 for coefficients)")
+    cmd.value("--interval", type=float, default=1.0, help="shooting interval (s), default 1")
+    _model_options(cmd, default="full")
+    cmd.value("--out", help="write the fitted parameter file (TOML) here (and a .json sidecar)")
+    cmd.value("--plot", help=PLOT_HELP)
+    _json_option(cmd)
+
+
 _SUBCOMMANDS = {
     "simulate": (
         _simulate,
@@ -363,6 +389,13 @@ _SUBCOMMANDS = {
         "Run every case of a study file (TOML: what varies, how, what to record; "
         "docs/studies.md) in chunks on this machine or a Dask cluster, one Parquet row per "
         "case, each chunk written as it finishes; --resume continues a stopped sweep.",
+    ),
+    "identify": (
+        _identify,
+        "fit the vehicle's numbers to recorded runs",
+        "Fit chosen numbers of the vehicle to recorded runs (multiple-shooting Gauss-Newton "
+        "with exact Jacobians), report their standard errors and what the data cannot "
+        "separate, and write the fitted parameter file.",
     ),
 }
 

@@ -22,6 +22,7 @@ thrust history that makes chosen numbers identifiable (D-optimal).  Start with::
 
 from __future__ import annotations
 
+from .design import ExperimentDesign, baseline_information, design_experiment
 from .experiment import (
     CHANNELS,
     DEFAULT_NOISE,
@@ -35,6 +36,7 @@ from .fit import (
     IdentifiabilityReport,
     IdentificationResult,
     estimate_names,
+    expected_information,
     identify,
 )
 
@@ -43,10 +45,14 @@ __all__ = [
     "DEFAULT_NOISE",
     "Combination",
     "Experiment",
+    "ExperimentDesign",
     "IdentifiabilityReport",
     "IdentificationResult",
+    "baseline_information",
     "channel_noise",
+    "design_experiment",
     "estimate_names",
+    "expected_information",
     "identify",
     "read_experiment",
     "record_experiment",

@@ -101,7 +101,11 @@ def estimate_names(
                 "estimate",
                 f"cannot include {name!r}: the model was built with the CG at the origin",
             )
-        for i in layout.indices([name]):
+        try:
+            found = layout.indices([name])
+        except InputError as exc:
+            raise InputError("estimate", f"names {name!r}: {exc.detail}") from None
+        for i in found:
             if all_names[i] in names:
                 raise InputError("estimate", f"names {all_names[i]!r} twice")
             names.append(all_names[i])
@@ -752,3 +756,40 @@ def _residual_tables(
     rms = {c: math.sqrt(v[0] / v[1]) for c, v in sums.items() if v[1]}
     nrms = {c: math.sqrt(v[2] / v[1]) for c, v in sums.items() if v[1]}
     return residuals, rms, nrms
+
+
+def expected_information(
+    model: VehicleModel,
+    experiments: Sequence[Experiment],
+    estimate: Sequence[str],
+    *,
+    interval: float = 1.0,
+    max_step: float = 0.1,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The Gauss-Newton information of ``estimate`` from noise-free runs of the model.
+
+    Each experiment's measurements must be the model's own states (a prediction);
+    the information is that of the scaled numbers (each relative to its first
+    guess), the initial states eliminated, at the model's numbers.
+
+    Returns
+    -------
+    (info, scale)
+        ``info`` (n, n) in relative units; ``scale`` (n,) the SI size of a unit, so
+        that standard errors are ``sqrt(diag(inv(info))) * scale``.
+    """
+    euler = model.with_kinematics("euler")
+    names, indices, with_current = estimate_names(euler, estimate)
+    if with_current:
+        raise InputError("estimate", "a design for the current is not supported")
+    scale = _scales(euler, names, indices, None)
+    prob = ShootingProblem(
+        euler, list(experiments), indices, scale, estimate_current=False,
+        known_initial=False, interval=interval, max_step=max_step,
+    )  # fmt: skip
+    theta0 = np.array([euler.p[i] for i in indices], dtype=float)
+    w = prob.initial_guess(theta0)
+    out = gauss_newton(prob, w, lower=np.full(len(names), -np.inf),
+                       upper=np.full(len(names), np.inf), max_iter=0)  # fmt: skip
+    cols = list(range(len(names)))
+    return _scaled_information(prob, out, cols, np.ones(len(names)), 1e-10), scale

@@ -15,6 +15,7 @@ REQUIRED = {
     "simulate": ["--thrust", "1,2,3,4"],
     "plan": ["--target", "1,0,0,0,0,0"],
     "sweep": ["study.toml", "--out", "results.parquet"],
+    "identify": ["--data", "run.csv", "--estimate", "hydrodynamics.cd_axial"],
 }
 
 
@@ -28,7 +29,7 @@ def _required(command: str, option: str) -> list[str]:
 
 def test_every_command_has_its_value_flags() -> None:
     assert set(COMMAND_LINE.commands) == {
-        "simulate", "cases", "linearize", "plan", "params", "sweep",
+        "simulate", "cases", "linearize", "plan", "params", "sweep", "identify",
     }  # fmt: skip
     assert {"--thrust", "--x0", "--dt", "--current"} <= COMMAND_LINE.commands[
         "simulate"
