@@ -41,10 +41,10 @@ class ExperimentDesign:
     Attributes
     ----------
     names : list of str
-    headings, depths : numpy.ndarray (segments,)
-        The commands per segment (rad, m).
-    speed : float
-        Cruise speed of the autopilot (m/s).
+    headings, depths, blend : numpy.ndarray (segments,)
+        The commands per segment (rad, m) and the weight of the fast autopilot.
+    speeds : (float, float)
+        Cruise speeds of the slow and the fast autopilot (m/s).
     experiment : Experiment
         The model's prediction of the designed run (noise-free states as the
         measurements, the noise stated): its ``thrust`` is the commanded history.
@@ -65,7 +65,8 @@ class ExperimentDesign:
     names: list[str]
     headings: np.ndarray
     depths: np.ndarray
-    speed: float
+    blend: np.ndarray
+    speeds: tuple[float, float]
     experiment: Experiment
     law: Any
     standard_errors: np.ndarray
@@ -89,7 +90,8 @@ class ExperimentDesign:
 
         return {
             "names": self.names,
-            "speed": self.speed,
+            "speeds": list(self.speeds),
+            "blend": self.blend.tolist(),
             "headings_deg": np.degrees(self.headings).tolist(),
             "depths": self.depths.tolist(),
             "standard_errors": [fin(v) for v in self.standard_errors],
@@ -99,19 +101,27 @@ class ExperimentDesign:
 
 
 class _Commands:
-    """The autopilot flying one heading and depth command per segment."""
+    """Two autopilots (slow and fast cruise) blended per segment, with its heading and depth."""
 
-    def __init__(self, autopilot: Any, headings: np.ndarray, depths: np.ndarray, seg: float):
-        self.autopilot = autopilot
+    def __init__(
+        self, autopilots: Sequence[Any], headings: np.ndarray, depths: np.ndarray,
+        blend: np.ndarray, seg: float,
+    ) -> None:  # fmt: skip
+        self.autopilots = autopilots
         self.headings = headings
         self.depths = depths
+        self.blend = blend
         self.seg = seg
 
     def __call__(self, t: float, state: np.ndarray) -> np.ndarray:
         k = min(int(t / self.seg + 1e-9), self.headings.size - 1)
-        self.autopilot.heading = float(self.headings[k])
-        self.autopilot.depth = float(self.depths[k])
-        return np.asarray(self.autopilot(t, state), dtype=float)
+        out = []
+        for ap in self.autopilots:
+            ap.heading = float(self.headings[k])
+            ap.depth = float(self.depths[k])
+            out.append(np.asarray(ap(t, state), dtype=float))
+        a = float(self.blend[k])
+        return (1 - a) * out[0] + a * out[-1]
 
 
 def _predict(
@@ -204,7 +214,7 @@ def design_experiment(
     duration: float,
     *,
     segments: int = 4,
-    speed: float = 1.0,
+    speeds: tuple[float, float] = (0.5, 1.5),
     thrust_max: float = 20.0,
     depth_bounds: tuple[float, float] = (-3.0, 3.0),
     max_heading: float = math.radians(60.0),
@@ -226,8 +236,9 @@ def design_experiment(
         Seconds.
     segments : int, optional
         Heading and depth commands, each held over ``duration / segments``.
-    speed : float, optional
-        The autopilot's cruise speed (m/s).
+    speeds : (float, float), optional
+        Cruise speeds (m/s) of two autopilots whose laws each segment blends (a designed
+        weight in [0, 1]): the speed changes that the surge numbers need.
     thrust_max : float, optional
         Thrust bound of every thruster (N), |f| <= thrust_max: the autopilot clips to it,
         and the baseline cases are scaled into it.
@@ -260,7 +271,7 @@ def design_experiment(
     check_instance("model", model, VehicleModel, "from build_model()")
     duration = check_number("duration", duration, unit="s", positive=True)
     segments = check_integer("segments", segments, minimum=1, maximum=20)
-    speed = check_number("speed", speed, unit="m/s", positive=True)
+    slow, fast = (check_number("speeds", v, unit="m/s", positive=True) for v in speeds)
     thrust_max = check_number("thrust_max", thrust_max, unit="N", positive=True)
     lo_z, hi_z = (float(v) for v in depth_bounds)
     if not lo_z < hi_z:
@@ -270,18 +281,21 @@ def design_experiment(
     noise = dict(DEFAULT_NOISE if noise is None else noise)
     dt = 1.0 / float(sample_rate)
     quat = model.with_kinematics("quaternion")
-    autopilot = design_autopilot(quat, speed, thrust_limits=(-thrust_max, thrust_max))
+    autopilots = [
+        design_autopilot(quat, v, thrust_limits=(-thrust_max, thrust_max)) for v in (slow, fast)
+    ]
     seg = duration / segments
     count = [0]
 
-    def decode(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def decode(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         h = max_heading * np.tanh(v[:segments])
-        z = lo_z + (hi_z - lo_z) * 0.5 * (1 + np.tanh(v[segments:]))
-        return h, z
+        z = lo_z + (hi_z - lo_z) * 0.5 * (1 + np.tanh(v[segments : 2 * segments]))
+        a = 0.5 * (1 + np.tanh(v[2 * segments :]))
+        return h, z, a
 
     def predict(v: np.ndarray) -> tuple[Experiment, Any]:
-        h, z = decode(v)
-        law = _Commands(autopilot, h, z, seg)
+        h, z, a = decode(v)
+        law = _Commands(autopilots, h, z, a, seg)
         states, thrust = _predict(quat, law, duration, dt)
         return _run_experiment(states, thrust, dt, noise), law
 
@@ -314,6 +328,7 @@ def design_experiment(
         np.arctanh(np.clip(0.8 * np.where(np.arange(segments) % 2 == 0, 1.0, -1.0), -0.99, 0.99))
         + 0.1 * rng.standard_normal(segments),
         np.zeros(segments) + 0.1 * rng.standard_normal(segments),
+        np.where(np.arange(segments) % 2 == 0, 1.5, -1.5) + 0.1 * rng.standard_normal(segments),
     ])  # fmt: skip
     res = minimize(
         objective, v0, method="Powell", options={"maxfev": max_evaluations, "xtol": 1e-2}
@@ -321,9 +336,9 @@ def design_experiment(
     run, law = predict(res.x)
     info, scale = expected_information(model, [run], estimate)
     names = run_names(model, estimate)
-    h, z = decode(res.x)
+    h, z, a = decode(res.x)
     return ExperimentDesign(
-        names=names, headings=h, depths=z, speed=speed, experiment=run, law=law,
+        names=names, headings=h, depths=z, blend=a, speeds=(slow, fast), experiment=run, law=law,
         standard_errors=_errors(info, scale), baseline_errors=base,
         log_det=float(np.linalg.slogdet(info)[1]), evaluations=count[0],
     )  # fmt: skip

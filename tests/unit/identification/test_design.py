@@ -1,0 +1,54 @@
+"""design_experiment(): a closed-loop manoeuvre that beats the paper's constant-thrust cases."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from uv_casadi import VehicleModel
+from uv_casadi.errors import InputError
+from uv_casadi.identification import design_experiment, expected_information, identify
+
+SURGE = ["hydrodynamics.cd_axial", "hydrodynamics.added_mass[0]"]
+
+
+@pytest.mark.slow
+def test_design_halves_the_standard_errors_of_the_best_paper_case(full_model: VehicleModel) -> None:
+    design = design_experiment(
+        full_model, SURGE, 20.0, segments=4, max_heading=math.radians(90), max_evaluations=40
+    )
+    assert set(design.baseline_errors) == {"case1", "case2", "case3"}
+    # the same duration and bounds: 20 s, |thrust| <= 20 N, depth within +-3 m
+    run = design.experiment
+    assert run.time[-1] == pytest.approx(20.0)
+    assert np.all(np.abs(run.thrust) <= 20.0 + 1e-9)
+    assert np.all((run.measurements["z"] >= -3.5) & (run.measurements["z"] <= 3.5))
+    assert np.all(design.improvement() >= 2.0), design.improvement()
+    # the expected errors are those a fit of the designed run reports
+    fit = identify(full_model, [run], SURGE)
+    assert np.allclose(fit.standard_errors, design.standard_errors, rtol=0.05)
+
+
+def test_expected_information_is_what_the_fit_reports(full_model: VehicleModel) -> None:
+    """On a noise-free prediction, the design's information equals the fit's at the truth."""
+    from uv_casadi.identification.design import _predict, _run_experiment
+
+    states, thrust = _predict(full_model, lambda t, x: np.array([5.0, 6.0, 6.0, 5.0]), 8.0, 0.1)
+    noise = {"u": 0.01, "r": 0.003, "psi": 0.01, "x": 0.5, "y": 0.5}
+    run = _run_experiment(states, thrust, 0.1, noise)
+    info, scale = expected_information(full_model, [run], SURGE)
+    se = np.sqrt(np.diag(np.linalg.inv(info))) * scale
+    fit = identify(full_model, [run], SURGE)
+    assert np.allclose(
+        fit.estimates, full_model.p[full_model.parametric.layout.indices(SURGE)], rtol=1e-3
+    )
+    assert np.allclose(fit.standard_errors, se, rtol=1e-3)
+
+
+def test_bad_arguments(full_model: VehicleModel) -> None:
+    with pytest.raises(InputError, match="depth_bounds"):
+        design_experiment(full_model, SURGE, 10.0, depth_bounds=(1.0, -1.0))
+    with pytest.raises(InputError, match="criterion"):
+        design_experiment(full_model, SURGE, 10.0, criterion="A")
