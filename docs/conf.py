@@ -6,13 +6,12 @@ Build (from the repository root, after ``pip install -e '.[docs]'``)::
 
 Before reading the sources this file writes two generated folders, both
 ignored by git: ``docs/reference/`` (one page per public subpackage, listing
-the names of its ``__all__``) and ``docs/notebooks/`` (copies of the
-repository's ``notebooks/*.ipynb``, which myst-nb executes).
+the names of its ``__all__``) and ``docs/notebooks/`` (the repository's
+``notebooks/*.ipynb``, executed by ``docs/_ext/nbexec.py``; myst-nb renders them).
 """
 
 from __future__ import annotations
 
-import shutil
 import sys
 from pathlib import Path
 
@@ -22,6 +21,7 @@ sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(HERE / "_ext"))
 
 from apiref import write_reference  # noqa: E402
+from nbexec import execute_notebooks  # noqa: E402
 
 import uv_casadi  # noqa: E402  (after the paths)
 
@@ -58,7 +58,10 @@ nitpick_ignore_regex = [
     (r"py:.*", r"uv_casadi\..*\.T"),  # the TypeVar of a generic base class
 ]
 # pages of the project that other pages glob for may not exist yet
-suppress_warnings = ["toc.empty_glob"]  # and docs/_ext/apiref.py drops the message
+suppress_warnings = [
+    "toc.empty_glob",  # (docs/_ext/apiref.py drops the message too)
+    "mystnb.unknown_mime_type",  # interactive (plotly) outputs: their HTML or PNG is shown
+]
 
 # autodoc / autosummary / numpydoc
 autosummary_generate = True
@@ -73,31 +76,15 @@ numpydoc_xref_param_type = False
 # MyST and notebooks
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3
-nb_execution_mode = "auto"  # notebooks are committed without outputs: each one runs
-nb_execution_timeout = 600
-nb_execution_raise_on_error = True
-nb_execution_show_tb = True
-nb_execution_in_temp = True
+nb_execution_mode = "off"  # docs/_ext/nbexec.py executes them, below
 nb_merge_streams = True
 
 write_reference(HERE / "reference")
 
 
-def copy_notebooks() -> None:
-    """Copy ``notebooks/*.ipynb`` to ``docs/notebooks/`` (only those that changed)."""
-    target = HERE / "notebooks"
-    target.mkdir(exist_ok=True)
-    sources = sorted((ROOT / "notebooks").glob("*.ipynb"))
-    for old in target.glob("*.ipynb"):
-        if old.name not in {s.name for s in sources}:
-            old.unlink()
-    for source in sources:
-        copy = target / source.name
-        if not copy.exists() or copy.read_bytes() != source.read_bytes():
-            shutil.copy2(source, copy)
-
-
-copy_notebooks()
+# The notebooks, executed into docs/notebooks/ (each in its own process and kernel, two at
+# a time; a copy whose source is unchanged is kept: delete docs/notebooks/ to re-run them all).
+execute_notebooks(sorted((ROOT / "notebooks").glob("*.ipynb")), HERE / "notebooks")
 
 # Pages that other work adds (the index globs for them) may be linked before they land:
 # a link to one of them that is not there yet stays plain text, not a broken reference.

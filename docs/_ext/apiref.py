@@ -380,7 +380,16 @@ class _EmptyGlob(logging.Filter):
         return "didn't match any documents" not in record.getMessage()
 
 
+def skip_foreign(app: Any, what: str, name: str, obj: Any, skip: bool, options: Any) -> bool | None:
+    """Skip members made by another package (matplotlib's generated ``Artist.set``, ...)."""
+    module = getattr(obj, "__module__", None)
+    if inspect.isroutine(obj) and isinstance(module, str) and not module.startswith("uv_casadi"):
+        return True
+    return None
+
+
 def setup(app: Any) -> dict[str, Any]:
+    app.connect("autodoc-skip-member", skip_foreign)
     logging.getLogger("sphinx.sphinx.directives.other").addFilter(_EmptyGlob())
     app.connect("autodoc-process-docstring", escape_bars, priority=100)
     app.connect("missing-reference", resolve)

@@ -1,0 +1,109 @@
+"""Execute the repository's notebooks into ``docs/notebooks/``, for the site to show their outputs.
+
+``execute_notebooks(sources, folder)`` runs each notebook in its own Python
+process (its own Jupyter kernel), two at a time, and writes the executed copy
+to ``folder``.  A copy whose source has not changed since it was executed is
+kept (its ``uv_casadi_docs.source_sha256`` metadata says which source it
+ran), so a rebuild executes only the notebooks that changed.  A notebook
+whose process fails or does not finish within ``wall_timeout`` seconds is
+tried once more (Jupyter's messaging can lose a reply on a loaded machine,
+and then waits for ever); a second failure raises, and fails the build.
+
+``python nbexec.py SOURCE TARGET`` executes one notebook (what each process runs).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+CELL_TIMEOUT = 300  # s, for one cell
+STAMP = "uv_casadi_docs"
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def is_current(source: Path, copy: Path) -> bool:
+    """The executed copy ran this very source."""
+    try:
+        meta = json.loads(copy.read_text())["metadata"].get(STAMP, {})
+    except (OSError, ValueError, KeyError):
+        return False
+    return bool(meta.get("source_sha256") == _sha256(source))
+
+
+def _run_one(source: Path, copy: Path, wall_timeout: float, tries: int) -> str:
+    for attempt in range(1, tries + 1):
+        start = time.monotonic()
+        # its own session, so that a stuck run is ended with its kernel
+        proc = subprocess.Popen(
+            [sys.executable, __file__, str(source), str(copy)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+        )
+        try:
+            output, _ = proc.communicate(timeout=wall_timeout)
+            if proc.returncode == 0:
+                return f"{source.name}: executed in {time.monotonic() - start:.1f} s"
+            reason = "\n".join(output.strip().splitlines()[-20:])
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+            reason = f"no result after {wall_timeout:.0f} s"
+        if attempt == tries:
+            raise RuntimeError(f"notebook {source.name} failed {tries} times; last: {reason}")
+        print(f"{source.name}: attempt {attempt} failed ({reason[-200:]}); again", flush=True)
+    raise AssertionError("unreachable")
+
+
+def execute_notebooks(
+    sources: list[Path], folder: Path, jobs: int = 2, wall_timeout: float = 600.0, tries: int = 2
+) -> None:
+    """Execute every source notebook whose copy in ``folder`` is missing or stale."""
+    folder.mkdir(exist_ok=True)
+    names = {s.name for s in sources}
+    for old in folder.glob("*.ipynb"):
+        if old.name not in names:
+            old.unlink()
+    todo = [s for s in sources if not is_current(s, folder / s.name)]
+    if not todo:
+        return
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        futures = [pool.submit(_run_one, s, folder / s.name, wall_timeout, tries) for s in todo]
+        for future in futures:
+            print(future.result(), flush=True)
+
+
+def _execute(source: Path, copy: Path) -> None:
+    import nbformat
+    from nbclient import NotebookClient
+
+    nb = nbformat.read(source, as_version=4)
+    with tempfile.TemporaryDirectory() as cwd:
+        client = NotebookClient(
+            nb,
+            timeout=CELL_TIMEOUT,
+            kernel_name="python3",
+            resources={"metadata": {"path": cwd}},
+        )
+        client.execute()
+    nb.metadata[STAMP] = {"source_sha256": _sha256(source)}
+    tmp = copy.with_name(copy.name + ".tmp")
+    nbformat.write(nb, tmp)
+    os.replace(tmp, copy)
+
+
+if __name__ == "__main__":
+    _execute(Path(sys.argv[1]), Path(sys.argv[2]))
