@@ -25,7 +25,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-CELL_TIMEOUT = 300  # s, for one cell
+CELL_TIMEOUT = 240  # s, for one cell
 STAMP = "uv_casadi_docs"
 
 
@@ -69,7 +69,7 @@ def _run_one(source: Path, copy: Path, wall_timeout: float, tries: int) -> str:
 
 
 def execute_notebooks(
-    sources: list[Path], folder: Path, jobs: int = 2, wall_timeout: float = 600.0, tries: int = 2
+    sources: list[Path], folder: Path, jobs: int = 2, wall_timeout: float = 300.0, tries: int = 2
 ) -> None:
     """Execute every source notebook whose copy in ``folder`` is missing or stale."""
     folder.mkdir(exist_ok=True)
