@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from ..caching import BoundedCache
 from ..errors import InputError
 from ..model.vehicle import VehicleModel
 from ..validation import check_instance, check_integer, check_number
@@ -32,6 +33,8 @@ from .experiment import CHANNELS, DEFAULT_NOISE, Experiment
 from .fit import expected_information
 
 __all__ = ["ExperimentDesign", "baseline_information", "design_experiment"]
+
+_PLAIN: BoundedCache[Any] = BoundedCache(8)
 
 
 @dataclass
@@ -73,6 +76,7 @@ class ExperimentDesign:
     baseline_errors: dict[str, np.ndarray]
     log_det: float
     evaluations: int
+    experiment_guess: np.ndarray | None = None
 
     def best_baseline(self) -> np.ndarray:
         """The smallest baseline standard error of each number over the paper's cases."""
@@ -81,6 +85,33 @@ class ExperimentDesign:
     def improvement(self) -> np.ndarray:
         """Best baseline standard error over the designed one, per number."""
         return self.best_baseline() / self.standard_errors
+
+    def plot(self, path: Any = None) -> Any:
+        """Expected standard errors (relative to the first guess) of the design and of each
+        paper case, per number, on a log scale; written to ``path`` when given."""
+        from ..plotting import _new_figure
+
+        fig = _new_figure((7.0, 3.2))
+        ax = fig.add_subplot()
+        rows = {"designed": self.standard_errors, **self.baseline_errors}
+        p0 = np.abs(self.experiment_guess) if self.experiment_guess is not None else 1.0
+        width = 0.8 / len(rows)
+        x = np.arange(len(self.names))
+        for k, (label, se) in enumerate(rows.items()):
+            rel = np.where(np.isfinite(se), se / p0, np.nan)
+            ax.bar(x + (k - (len(rows) - 1) / 2) * width, rel, width, label=label)
+        ax.set_yscale("log")
+        ax.set_xticks(x, [n.split(".")[-1] for n in self.names], fontsize=8)
+        ax.set_ylabel("standard error / first guess")
+        ax.set_title("expected standard errors: designed manoeuvre against the paper's cases",
+                     fontsize=9)  # fmt: skip
+        ax.legend(fontsize=7)
+        if path is not None:
+            from ..files import atomic_path
+
+            with atomic_path(path, suffix=".png") as tmp:
+                fig.savefig(tmp, format="png", dpi=110)
+        return fig
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready."""
@@ -127,19 +158,26 @@ class _Commands:
 def _predict(
     model: VehicleModel, law: Any, duration: float, dt: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """States (N + 1, 12) and commanded thrust (N, n) of the model under a law held per sample."""
-    from ..simulation.runner import simulate
+    """States (N + 1, 12) and commanded thrust (N, n) of the model under a law held per sample.
 
+    RK4 steps of ``dt`` on the Euler model (compiled where a compiler works), the law
+    evaluated at each sample; the run stops early where |pitch| passes 80 deg.
+    """
+    from ..closedloop.kernel import FunctionKernel
+    from ..simulation.integrators import numbers_step
+
+    euler = model.with_kinematics("euler")
+    step = _PLAIN.get(euler.structure, lambda: FunctionKernel(numbers_step(euler, "rk4")))
+    numbers = np.asarray(euler.numbers, dtype=float)
     n = round(duration / dt)
-    thrust = np.empty((n, model.n_thrusters))
-
-    def held(t: float, x: np.ndarray) -> np.ndarray:
-        k = min(round(t / dt), n - 1)
-        thrust[k] = law(t, x)
-        return thrust[k]
-
-    traj = simulate(model, held, t_final=n * dt, dt=dt, compiled=False)
-    return np.asarray(traj.state, dtype=float)[:, :12], thrust
+    states = np.zeros((n + 1, 12))
+    thrust = np.zeros((n, euler.n_thrusters))
+    for k in range(n):
+        thrust[k] = law(k * dt, states[k])
+        states[k + 1] = step(states[k], thrust[k], dt, numbers)[0]
+        if not np.all(np.isfinite(states[k + 1])) or abs(states[k + 1, 4]) > math.radians(80.0):
+            return states[: k + 1], thrust[:k]
+    return states, thrust
 
 
 def _run_experiment(
@@ -193,9 +231,7 @@ def baseline_information(
     for case, thrust in PAPER_CASES.items():
         f = np.array(thrust, dtype=float)
         f *= min(1.0, thrust_max / f.max())
-        states, commanded = _predict(
-            euler.with_kinematics("quaternion"), lambda t, x, f=f: f, duration, dt
-        )
+        states, commanded = _predict(euler, lambda t, x, f=f: f, duration, dt)
         bad = np.nonzero(
             (np.abs(states[:, 4]) > math.radians(80.0))
             | (states[:, 2] < depth_bounds[0])
@@ -341,6 +377,9 @@ def design_experiment(
         names=names, headings=h, depths=z, blend=a, speeds=(slow, fast), experiment=run, law=law,
         standard_errors=_errors(info, scale), baseline_errors=base,
         log_det=float(np.linalg.slogdet(info)[1]), evaluations=count[0],
+        experiment_guess=np.array(
+            [model.p[i] for i in model.parametric.layout.indices(names)], dtype=float
+        ),
     )  # fmt: skip
 
 

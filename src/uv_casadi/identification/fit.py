@@ -399,14 +399,14 @@ class IdentificationResult:
     def plot(self, path: Any = None, experiment: int = 0) -> Figure:
         """Measured against fitted per channel (one run), and the confidence ellipse of the
         most correlated pair; written to ``path`` when given."""
-        from matplotlib.figure import Figure
+        from ..plotting import _new_figure
 
         e = self.experiments[experiment]
         chans = list(e.channels)
         n_pan = len(chans) + (1 if len(self.names) > 1 else 0)
         cols = 3
         rows = math.ceil(n_pan / cols)
-        fig = Figure(figsize=(4.0 * cols, 2.6 * rows), layout="constrained")
+        fig = _new_figure((4.0 * cols, 2.6 * rows))
         axes = fig.subplots(rows, cols, squeeze=False).reshape(-1)
         deg = {"phi", "theta", "psi", "p", "q", "r"}
         fitted = self.fitted[experiment]

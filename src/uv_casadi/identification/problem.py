@@ -315,6 +315,8 @@ class ShootingProblem:
                             s[ci] = filled[c][lo]
                 o = self.lay.offsets_s[ei] + 12 * j
                 w[o : o + 12] = s
+                if len(filled) == 12:  # every state measured: no prediction needed
+                    continue
                 for i in range(min(self.k, n - lo)):
                     for _ in range(self.substeps):
                         s = np.array(self.plain_step(s, e.thrust[lo + i], h, numbers)[0])
