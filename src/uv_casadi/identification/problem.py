@@ -684,10 +684,10 @@ def gauss_newton(
             print(it, alpha, 0.5 * float(r @ r), float(np.max(np.abs(g), initial=0)), mu)
         cost_new = 0.5 * float(r @ r)
         small = float(np.max(np.abs(moved), initial=0.0)) < tol or (
-            abs(cost_new - cost_old) <= max(1e-3, 1e-8 * cost_new)
-        )
+            abs(cost_new - cost_old) <= max(1e-2, 1e-6 * cost_new)
+        )  # a change of the cost of 0.01 moves chi^2 by 0.02: nothing a statistic sees
         cost_old = cost_new
-        if small and (not g.size or float(np.max(np.abs(g))) < 1e-7):
+        if small and (not g.size or float(np.max(np.abs(g))) < 1e-6):
             converged = True
             message = "converged"
             break
