@@ -100,3 +100,21 @@ def test_column_mapping(tmp_path: Path, capsys: pytest.CaptureFixture[str], run_
                  "--estimate", "hydrodynamics.cd_axial", "--json"])  # fmt: skip
     assert code == 0
     assert json.loads(capsys.readouterr().out)["converged"]
+
+
+def test_sensors_file_and_bounds(
+    run_csv: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from uv_casadi.closedloop import SensorSuite, sensors_to_toml
+
+    sensors = tmp_path / "sensors.toml"
+    sensors.write_text(sensors_to_toml(SensorSuite.default()))
+    code = main(["identify", "--data", str(run_csv), "--estimate", "hydrodynamics.cd_axial",
+                 "--sensors", str(sensors), "--bounds", "hydrodynamics.cd_axial=0:0.35",
+                 "--json"])  # fmt: skip
+    assert code == 0
+    (row,) = json.loads(capsys.readouterr().out)["estimates"]
+    assert row["estimate"] == pytest.approx(0.35)  # the truth, 0.39, lies outside
+    assert main(["identify", "--data", str(run_csv), "--estimate", "hydrodynamics.cd_axial",
+                 "--bounds", "cd=1"]) == 2  # fmt: skip
+    assert "--bounds" in capsys.readouterr().err
