@@ -4,7 +4,9 @@
 Here each notebook runs in an ipykernel ``python3`` kernel started without
 ``MPLBACKEND`` (as Jupyter, JupyterLab and ``jupyter nbconvert --execute`` start
 it), and every cell that plots must hold exactly one image: one, not the
-``<Figure size ...>`` text alone, and not the same figure drawn twice.
+``<Figure size ...>`` text alone, and not the same figure drawn twice; every
+notebook shows the vehicle in motion (an animation inline, or the interactive
+view).
 """
 
 from __future__ import annotations
@@ -29,6 +31,11 @@ CELL_TIMEOUT_S = 600
 IMAGE_TYPES = ("image/png", "image/svg+xml", "image/jpeg", "application/pdf")
 # a cell plots when it calls plot_*(...) or <trajectory>.plot(...) outside a def
 PLOT_CALL = re.compile(r"^(?=\S).*?\b(?:plot_\w+|\.plot)\(", flags=re.M)
+# a cell shows motion when it calls <trajectory>.animate(...) or interactive_path(...)
+ANIMATE_CALL = re.compile(r"^(?=\S).*?\.animate\(", flags=re.M)
+INTERACTIVE_CALL = re.compile(r"^(?=\S).*?\binteractive_path\(", flags=re.M)
+GIF_HTML = '<img src="data:image/gif;base64,R0lGODlh'  # an animated GIF inline: "GIF89a"
+PLOTLY = "application/vnd.plotly.v1+json"
 
 
 def kernel_environment() -> dict[str, str]:
@@ -113,6 +120,34 @@ def test_every_plotting_cell_shows_one_image(executed: dict[str, Any], name: str
             text = "".join(output.get("data", {}).get("text/plain", ""))
             if text.startswith("<Figure size"):
                 assert "image/png" in output["data"], f"{name}: {text}"
+
+
+def html(cell: Any) -> str:
+    return "".join(
+        "".join(output.get("data", {}).get("text/html", ""))
+        for output in cell.get("outputs", [])
+        if output.get("output_type") in ("display_data", "execute_result")
+    )
+
+
+# the notebooks of the vehicle's motion (issue 14); a later notebook may be about statistics
+MOTION_NOTEBOOKS = [p.name for p in NOTEBOOKS if p.name[:3] in ("01_", "02_", "03_", "04_")]
+
+
+@pytest.mark.parametrize("name", MOTION_NOTEBOOKS)
+def test_every_notebook_shows_the_vehicle_in_motion(executed: dict[str, Any], name: str) -> None:
+    """Each notebook animates a run or shows the interactive view, and the cell holds it:
+    the animation as an inline GIF, the view as plotly's figure."""
+    nb = executed[name]
+    cells = [c for c in nb.cells if c.cell_type == "code"]
+    animated = [c for c in cells if ANIMATE_CALL.search(c.source)]
+    interactive = [c for c in cells if INTERACTIVE_CALL.search(c.source)]
+    assert animated or interactive, f"{name} shows no motion"
+    for cell in animated:
+        assert html(cell).startswith(GIF_HTML), f"{name}: no animation shown:\n{cell.source}"
+    for cell in interactive:
+        kinds = {m for o in cell.get("outputs", []) for m in o.get("data", {})}
+        assert PLOTLY in kinds, f"{name}: no interactive view shown ({kinds}):\n{cell.source}"
 
 
 @pytest.mark.parametrize("way", list(DISPLAY_CELLS))
