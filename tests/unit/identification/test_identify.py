@@ -186,3 +186,42 @@ def test_experiments_of_different_rates_refused(full_model: VehicleModel) -> Non
     with pytest.raises(InputError, match="sample interval"):
         identify(full_model, [a, b], ["hydrodynamics.cd_axial"])
     assert SURGE_THRUST[2] > SURGE_THRUST[0]
+
+
+def test_current_against_drag_in_a_straight_run(full_model: VehicleModel) -> None:
+    """At constant speed, a current along the track trades against the axial drag."""
+    from uv_casadi import build_model
+    from uv_casadi.closedloop import Plant
+    from uv_casadi.identification import record_experiment
+
+    plant = Plant(true_vehicle(), disturbance=[0.0] * 6, current=(0.1, 0.0, 0.0))
+    run, _ = record_experiment(plant, SURGE_THRUST, 20.0, seed=3, name="straight")
+    guess = build_model(true_vehicle().replace(cd_axial=0.3), terms="full")
+    fit = identify(guess, [run], ["hydrodynamics.cd_axial", "current"])
+    pairs = {(a, b): rho for a, b, rho in fit.report.correlated}
+    rho = pairs[("hydrodynamics.cd_axial", "current north (straight)")]
+    assert rho > 0.95
+    assert any("strongly correlated" in line for line in fit.report.lines())
+
+
+def test_small_angles_leave_the_crossflow_drag_to_the_lift(full_model: VehicleModel) -> None:
+    """At a few degrees of drift the body lift (linear) dominates the cross-flow drag
+    (quadratic): the two are correlated and the drag is determined far worse; the lift and its
+    centre of pressure are correlated too."""
+    from uv_casadi import build_model
+    from uv_casadi.closedloop import Plant
+    from uv_casadi.identification import record_experiment
+
+    from .conftest import manoeuvre
+
+    plant = Plant(true_vehicle(), disturbance=[0.0] * 6)
+    run, truth = record_experiment(plant, manoeuvre(full_model, 1.0, 5.0, 0.2), 30.0, seed=2)
+    assert np.abs(truth[:, 7:9]).max() < 0.05  # sway and heave below 5 cm/s
+    guess = build_model(
+        true_vehicle().replace(cd_crossflow=1.1, cl_body=1.2, x_body_lift=-0.18), terms="full"
+    )
+    fit = identify(guess, [run], ["hydrodynamics.cd_crossflow", "hydrodynamics.cl_body"])
+    rel = fit.standard_errors / np.abs(fit.estimates)
+    assert fit.correlation[0, 1] < -0.7 and rel[0] > 5 * rel[1]
+    lift = identify(guess, [run], ["hydrodynamics.cl_body", "hydrodynamics.x_body_lift"])
+    assert lift.correlation[0, 1] > 0.7
