@@ -1218,7 +1218,9 @@ def plot_estimate(
     -------
     matplotlib.figure.Figure
         One panel per state: truth (black), estimate (blue) and the band
-        estimate +- sigma std (shaded); angles in degrees, rates in deg/s.
+        estimate +- sigma std (shaded); angles in degrees, continuous (the
+        truth's roll, pitch and yaw by :func:`continuous_euler`, the estimate
+        on the truth's branch), rates in deg/s.
         The vertical limits follow the run (the first 5 % of the band, the
         broad prior's, may be cut).
     """
@@ -1238,6 +1240,9 @@ def plot_estimate(
     t = result.t
     truth, std = result.true_state, result.std()
     err = result.error()
+    if names[3:6] == ["phi", "theta", "psi"]:  # the angles drawn continuous, as plot_trajectory
+        truth = np.array(truth, dtype=float)
+        truth[:, 3:6] = continuous_euler(truth[:, 3:6])[0]
     for k, ax in enumerate(axes.ravel()):
         if k >= len(idx):
             ax.set_visible(False)
@@ -1263,8 +1268,12 @@ def plot_estimate(
         ax.grid(True, alpha=0.3)
         if k == 0:
             ax.legend(fontsize=7, loc="best")
-    for ax in axes[-1]:
-        ax.set_xlabel("t (s)")
+    for col in range(cols):  # the lowest panel shown in each column carries the time axis
+        shown_rows = [r for r in range(rows) if r * cols + col < len(idx)]
+        if shown_rows:
+            ax = axes[shown_rows[-1], col]
+            ax.tick_params(labelbottom=True)
+            ax.set_xlabel("t (s)")
     if title:
         fig.suptitle(title)
     if path is not None:

@@ -304,3 +304,21 @@ def test_the_3d_box_is_fitted_to_what_it_shows(
         aspect = np.asarray(ax.get_box_aspect(), dtype=float)
         np.testing.assert_allclose(aspect / aspect.max(),
                                    sides / sides.max(), rtol=1e-6, atol=0)  # fmt: skip
+
+
+def test_the_estimate_figure_draws_a_turning_yaw_continuous() -> None:
+    """Case 2 thrusts for 5 s: the true yaw wraps past -180 deg; its panel does not jump, and
+    the estimate is drawn on the same branch (within a degree of the truth there)."""
+    from uv_casadi.closedloop import ExtendedKalmanFilter, Plant, run_closed_loop
+
+    full = build_model(terms="full")
+    plant = Plant(full.params, dt=0.05)
+    result = run_closed_loop(plant, "default", ExtendedKalmanFilter(full),
+                             [14.0, 21.0, 33.0, 22.0], 5.0, seed=1)  # fmt: skip
+    assert np.max(np.abs(np.diff(result.true_state[:, 5]))) > np.pi  # wrapped
+    psi = result.plot(states=["psi"]).axes[0]
+    truth_line, estimate_line = psi.get_lines()
+    truth = np.asarray(truth_line.get_ydata(), dtype=float)
+    estimate = np.asarray(estimate_line.get_ydata(), dtype=float)
+    assert np.max(np.abs(np.diff(truth))) < 45.0 and truth[-1] < -180.0  # no 360 deg jump
+    assert np.max(np.abs(estimate - truth)[len(truth) // 2 :]) < 1.0
