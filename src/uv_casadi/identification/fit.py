@@ -393,6 +393,11 @@ class IdentificationResult:
             f"{'converged' if self.converged else 'NOT converged'} in {self.iterations} "
             f"iterations ({self.message}), reduced chi^2 {self.chi2_reduced:.3f}"
         )
+        if self.chi2_reduced > 2.0:
+            rows.append(
+                f"the residuals are {math.sqrt(self.chi2_reduced):.2g} times the stated noise: "
+                "the model or the noise is wrong, and the standard errors are too small"
+            )
         rows += self.report.lines()
         return "\n".join(rows)
 
@@ -579,6 +584,15 @@ def identify(
                 f"experiments[{k}]",
                 f"has a sample interval of {e.dt:g} s, the first {exps[0].dt:g} s: resample them "
                 "onto one",
+            )
+    for k, e in enumerate(exps):
+        pitch = e.measurements.get("theta")
+        if pitch is not None and np.nanmax(np.abs(pitch)) > math.radians(80.0):
+            raise InputError(
+                f"experiments[{k}]",
+                f"({e.name or 'unnamed'}) pitches past 80 deg "
+                f"({math.degrees(float(np.nanmax(np.abs(pitch)))):.1f} deg): the fit runs on "
+                "Euler angles, singular at 90 deg; cut the run before it",
             )
     check_choice("initial_state", initial_state, ("estimate", "known"))
     threshold = check_number("threshold", threshold, positive=True)

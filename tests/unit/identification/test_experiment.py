@@ -79,3 +79,13 @@ def test_record_experiment_samples_the_plant_with_its_sensors() -> None:
     assert run.noise["psi"] == pytest.approx(math.radians(1.0))
     with pytest.raises(InputError, match="whole number"):
         record_experiment(plant, [5.0] * 4, 5.05, seed=1)
+
+
+def test_a_run_past_80_degrees_of_pitch_is_refused() -> None:
+    from uv_casadi.identification import identify
+
+    theta = np.linspace(0.0, math.radians(85.0), 11)
+    run = Experiment(time=np.arange(11) * 0.1, thrust=np.ones((10, 4)),
+                     measurements={"theta": theta}, name="loop")  # fmt: skip
+    with pytest.raises(InputError, match="past 80 deg"):
+        identify(build_model(terms="full"), [run], ["hydrodynamics.cd_axial"])
