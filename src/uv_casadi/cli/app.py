@@ -19,7 +19,7 @@ import sys
 from collections.abc import Sequence
 
 from ..errors import InputError, SimulationError
-from . import cases, identify, linearize, params, plan, simulate, sweep
+from . import cases, identify, linearize, mpc, params, plan, simulate, sweep
 from .common import (
     EXIT_INPUT,
     EXIT_INTERRUPTED,
@@ -41,6 +41,7 @@ COMMANDS: dict[str, Command] = {
     "plan": plan.COMMAND,
     "params": params.COMMAND,
     "sweep": sweep.COMMAND,
+    "mpc": mpc.COMMAND,
     "identify": identify.COMMAND,
 }
 """The subcommands, by name, as the parser declares them."""

@@ -346,6 +346,12 @@ def _identify(cmd: CommandFlags) -> None:
     _json_option(cmd)
 
 
+def _mpc(cmd: CommandFlags) -> None:
+    from .mpc import add_flags
+
+    add_flags(cmd)
+
+
 _SUBCOMMANDS = {
     "simulate": (
         _simulate,
@@ -389,6 +395,14 @@ _SUBCOMMANDS = {
         "Run every case of a study file (TOML: what varies, how, what to record; "
         "docs/studies.md) in chunks on this machine or a Dask cluster, one Parquet row per "
         "case, each chunk written as it finishes; --resume continues a stopped sweep.",
+    ),
+    "mpc": (
+        _mpc,
+        "closed loop: NMPC (or the LQR baseline) on a vehicle unlike its model",
+        "Plan to --target, then track the plan and hold its end with NMPC (real-time "
+        "iteration or full re-solves) or a time-varying LQR, on a simulated plant with its "
+        "own numbers, thruster errors and water (--current, unknown to the controller), "
+        "seen through sensors and an EKF. Writes the run's CSV, sidecar and figure.",
     ),
     "identify": (
         _identify,

@@ -1,0 +1,44 @@
+"""Feedback control of the vehicle: NMPC, a time-varying LQR baseline, and the closed loop.
+
+:mod:`~uv_casadi.control.reference` (what to aim at: a pose to hold, a plan to
+track then hold) -> :mod:`~uv_casadi.control.mpc` (:class:`NonlinearMPC`,
+Gauss-Newton SQP on the planner's multiple-shooting model, real-time
+iteration or full re-solves) and :mod:`~uv_casadi.control.lqr`
+(:class:`TrackingLQR`, the cheap baseline) -> :mod:`~uv_casadi.control.loop`
+(:func:`closed_loop`: plant, sensors, estimator and controller together).
+"""
+
+from __future__ import annotations
+
+from .figures import plot_control
+from .loop import Controller, ControlResult, attitude_error, closed_loop
+from .lqr import TrackingLQR
+from .mpc import DEFAULT_WEIGHTS, MpcOptions, MpcStep, NonlinearMPC
+from .reference import (
+    DEFAULT_CURRENT_THRESHOLD,
+    DEFAULT_TURN_RATE,
+    Reference,
+    heading_into_current,
+    unwrap_near,
+)
+from .scenarios import Mismatch, draw_plant
+
+__all__ = [
+    "DEFAULT_CURRENT_THRESHOLD",
+    "DEFAULT_TURN_RATE",
+    "DEFAULT_WEIGHTS",
+    "ControlResult",
+    "Controller",
+    "Mismatch",
+    "MpcOptions",
+    "MpcStep",
+    "NonlinearMPC",
+    "Reference",
+    "TrackingLQR",
+    "attitude_error",
+    "closed_loop",
+    "draw_plant",
+    "heading_into_current",
+    "plot_control",
+    "unwrap_near",
+]

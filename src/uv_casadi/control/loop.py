@@ -1,0 +1,287 @@
+"""Plant, sensors, estimator and controller together: :func:`closed_loop`, :class:`ControlResult`.
+
+One control period at a time (:func:`uv_casadi.closedloop.run_closed_loop`
+does the plant, sensor and estimator side): at ``t_k`` the controller sees
+the estimator's state and current, never the plant's; its thrust is held
+over the period; the plant (its own numbers, gains, lag, current) moves;
+the sensors sample it; the estimator updates.  Per step the controller's
+solve time, iterations and status are kept: a flagged step is counted and
+reported, never silent.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol
+
+import numpy as np
+
+from ..closedloop.estimator import ExtendedKalmanFilter
+from ..closedloop.plant import Plant
+from ..closedloop.result import ClosedLoopResult
+from ..closedloop.run import run_closed_loop
+from ..closedloop.sensors import SensorSuite
+from ..errors import InputError
+from ..validation import check_instance
+from .mpc import MpcStep
+from .reference import Reference
+
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.figure import Figure
+
+__all__ = ["KNOWN_START_STD", "ControlResult", "Controller", "attitude_error", "closed_loop"]
+
+KNOWN_START_STD: tuple[float, ...] = (0.05,) * 3 + (0.02,) * 3 + (0.02,) * 6 + (0.2, 0.2)
+"""Prior standard deviations of :func:`closed_loop`'s default estimator: the run starts
+from a known state (a surveyed launch point, at rest), [x, y, z] (m), [phi, theta, psi]
+(rad), [u, v, w, p, q, r] (m/s, rad/s) and the horizontal current (m/s)."""
+
+
+class Controller(Protocol):
+    """What :func:`closed_loop` drives: a :class:`~uv_casadi.control.NonlinearMPC` or a
+    :class:`~uv_casadi.control.TrackingLQR`."""
+
+    reference: Reference
+    thrust_min: np.ndarray
+    thrust_max: np.ndarray
+
+    def reset(self, thrust0: Any = None) -> Any:
+        """Start a new run."""
+
+    def control(self, t: float, x_hat: Any, current: Any = None) -> MpcStep:
+        """The thrust at time ``t`` for the estimate ``x_hat`` and the estimated current."""
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready description."""
+
+
+def _rotation(angles: np.ndarray) -> np.ndarray:
+    """Body-to-NED rotation matrices (n, 3, 3) of [phi, theta, psi] rows (ZYX Euler angles)."""
+    a = np.atleast_2d(angles)
+    cf, sf = np.cos(a[:, 0]), np.sin(a[:, 0])
+    ct, st = np.cos(a[:, 1]), np.sin(a[:, 1])
+    cp, sp = np.cos(a[:, 2]), np.sin(a[:, 2])
+    R = np.empty((a.shape[0], 3, 3))
+    R[:, 0, 0] = cp * ct
+    R[:, 0, 1] = -sp * cf + cp * st * sf
+    R[:, 0, 2] = sp * sf + cp * cf * st
+    R[:, 1, 0] = sp * ct
+    R[:, 1, 1] = cp * cf + sf * st * sp
+    R[:, 1, 2] = -cp * sf + st * sp * cf
+    R[:, 2, 0] = -st
+    R[:, 2, 1] = ct * sf
+    R[:, 2, 2] = ct * cf
+    return R
+
+
+def attitude_error(angles: Any, target: Any) -> np.ndarray:
+    """Geodesic angle (rad) between attitudes: the rotation taking one to the other.
+
+    Parameters
+    ----------
+    angles : array (n, 3) or (3,)
+        [phi, theta, psi] (rad).
+    target : array (n, 3) or (3,)
+        The attitudes to compare with (rad).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        ``arccos((trace(R_a^T R_b) - 1) / 2)`` in [0, pi].
+    """
+    Ra = _rotation(np.asarray(angles, dtype=float))
+    Rb = _rotation(np.asarray(target, dtype=float))
+    tr = np.einsum("nij,nij->n", Ra, np.broadcast_to(Rb, Ra.shape))
+    return np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0))
+
+
+@dataclass
+class ControlResult(ClosedLoopResult):
+    """A run under a controller: a :class:`~uv_casadi.closedloop.ClosedLoopResult` and more.
+
+    Attributes
+    ----------
+    solve_time : numpy.ndarray, shape (n,)
+        The controller's wall time per step (s).
+    feedback_time : numpy.ndarray, shape (n,)
+        Of which the feedback phase (s): state in, thrust out.
+    iterations : numpy.ndarray of int, shape (n,)
+    status : tuple of str
+        Per step: ``"ok"`` or why it was flagged.
+    held_pose : numpy.ndarray, shape (n + 1, 6)
+        The pose the controller aimed to hold at each time (its reference
+        past the plan, the heading into its estimated current).
+    reference : Reference or None
+    controller : dict
+        The controller's description.
+    """
+
+    solve_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    feedback_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    iterations: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    status: tuple[str, ...] = ()
+    held_pose: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    reference: Reference | None = None
+    controller: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n_flagged(self) -> int:
+        """Steps whose solve failed or ran out of its budget (the previous plan was applied)."""
+        return sum(s != "ok" for s in self.status)
+
+    def position_error(self, target: Any = None) -> np.ndarray:
+        """Distance (m) of the true position from ``target`` (3,) or the held pose, (n + 1,)."""
+        goal = self.held_pose[:, :3] if target is None else np.asarray(target, dtype=float)[:3]
+        return np.linalg.norm(self.truth[:, :3] - goal, axis=1)
+
+    def attitude_error(self, target: Any = None) -> np.ndarray:
+        """Geodesic attitude error (rad) from ``target`` [phi, theta, psi] or the held pose."""
+        goal = self.held_pose[:, 3:6] if target is None else np.asarray(target, dtype=float)[3:6]
+        return attitude_error(self.truth[:, 3:6], goal)
+
+    def hold_error(self, t_from: float, target: Any = None) -> tuple[float, float]:
+        """Largest position (m) and attitude (rad) errors from ``t_from`` (s) to the end."""
+        sel = self.t >= t_from - 1e-9
+        if not np.any(sel):
+            raise InputError("t_from", f"must be at most the run's end {self.t[-1]:g} s")
+        return (float(self.position_error(target)[sel].max()),
+                float(self.attitude_error(target)[sel].max()))  # fmt: skip
+
+    def solve_time_stats(self) -> dict[str, float]:
+        """Median, 99th percentile and largest solve time per step (s)."""
+        st = self.solve_time
+        return {
+            "median": float(np.median(st)),
+            "p99": float(np.percentile(st, 99)),
+            "max": float(st.max()),
+            "feedback_median": float(np.median(self.feedback_time)),
+        }
+
+    def columns(self) -> tuple[list[str], np.ndarray]:
+        """The CLI's CSV columns and rows (one per control time).
+
+        True state and commanded thrust first (the columns of every CSV of
+        the package), then the estimate (``est_*``), the actual thrust
+        (``actual_f*``), the held pose (``held_*``) and per step the solve
+        time (s), iterations and status (0 ok, 1 flagged); the last row
+        repeats the last thrust and has no step.
+        """
+        from ..simulation.results import STATE_NAMES, thrust_names
+
+        n = self.thrust.shape[0]
+        names = ["t", *STATE_NAMES, *thrust_names(self.thrust.shape[1])]
+        thrust = np.vstack([self.thrust, self.thrust[-1:]])
+        parts = [self.t[:, None], self.truth, thrust]
+        names += [f"est_{s}" for s in self.state_names]
+        parts.append(self.estimate)
+        if self.actual_thrust is not None:
+            names += [f"actual_f{i + 1}" for i in range(self.actual_thrust.shape[1])]
+            parts.append(np.vstack([self.actual_thrust, self.actual_thrust[-1:]]))
+        names += ["held_x", "held_y", "held_z", "held_phi", "held_theta", "held_psi"]
+        parts.append(self.held_pose)
+        per_step = np.full((n + 1, 4), np.nan)
+        per_step[:n, 0] = self.solve_time
+        per_step[:n, 1] = self.feedback_time
+        per_step[:n, 2] = self.iterations
+        per_step[:n, 3] = [s != "ok" for s in self.status]
+        names += ["solve_time", "feedback_time", "iterations", "flagged"]
+        parts.append(per_step)
+        return names, np.hstack(parts)
+
+    def plot_control(
+        self, path: str | os.PathLike[str] | None = None, *, plan: Any = None,
+        period: float | None = None,
+    ) -> Figure:  # fmt: skip
+        """:func:`uv_casadi.control.figures.plot_control` of this run."""
+        from .figures import plot_control
+
+        return plot_control(self, path, plan=plan, period=period)
+
+
+def closed_loop(
+    controller: Controller,
+    plant: Plant,
+    *,
+    sensors: SensorSuite | str | os.PathLike[str] | None = "default",
+    estimator: ExtendedKalmanFilter | None = None,
+    t_final: float = 40.0,
+    period: float = 0.1,
+    x0: Any = None,
+    seed: int | None = None,
+    progress: Any = None,
+) -> ControlResult:
+    """Run a controller on a plant through its sensors and an estimator.
+
+    Parameters
+    ----------
+    controller : NonlinearMPC or TrackingLQR
+        Built on the controller's model (not the plant's numbers).
+    plant : Plant
+        The true vehicle (:class:`~uv_casadi.closedloop.Plant`,
+        :func:`~uv_casadi.control.draw_plant`).
+    sensors : SensorSuite, "default", "perfect", path or None, optional
+        The sensors on board; default ``"default"``.
+    estimator : ExtendedKalmanFilter, optional
+        Default an EKF on the controller's model with the sensors' noises,
+        started at the known initial state (:data:`KNOWN_START_STD`).
+    t_final : float, optional
+        Length of the run (s); default 40.
+    period : float, optional
+        Control period (s); default 0.1.
+    x0 : array (12,), optional
+        The plant's true initial state; default at rest at the origin.
+    seed : int, optional
+        Seeds the plant, the sensors (and every random draw of the run).
+    progress : callable, optional
+        Called as ``progress(k, n)`` after each control step.
+
+    Returns
+    -------
+    ControlResult
+    """
+    check_instance("plant", plant, Plant)
+    if not hasattr(controller, "control") or not hasattr(controller, "reference"):
+        raise InputError(
+            "controller", f"must be a NonlinearMPC or a TrackingLQR, got {controller!r}"
+        )
+    model = getattr(controller, "model", None)
+    if estimator is None:
+        if model is None:
+            raise InputError("estimator", "must be given for a controller without a model")
+        start = np.zeros(12) if x0 is None else np.asarray(x0, dtype=float)
+        estimator = ExtendedKalmanFilter(model, estimate0=start, initial_std=KNOWN_START_STD)
+    controller.reset()
+    steps: list[MpcStep] = []
+    held: list[np.ndarray] = []
+    ekf = estimator
+    n_total = round(t_final / period) if period > 0 else 0
+
+    def law(t: float, _estimate: np.ndarray) -> np.ndarray:
+        step = controller.control(t, ekf.estimate, ekf.current_estimate)
+        steps.append(step)
+        held.append(_held(controller, ekf))
+        if progress is not None:
+            progress(len(steps), n_total)
+        return step.thrust
+
+    base = run_closed_loop(plant, sensors, ekf, law, t_final, period=period, x0=x0, seed=seed)
+    held.append(_held(controller, ekf))
+    meta = dict(base.meta)
+    meta["controller"] = controller.describe()
+    return ControlResult(
+        t=base.t, truth=base.truth, current=base.current, estimate=base.estimate,
+        covariance=base.covariance, thrust=base.thrust, state_names=base.state_names,
+        actual_thrust=base.actual_thrust, counts=base.counts, meta=meta,
+        solve_time=np.array([s.solve_time for s in steps]),
+        feedback_time=np.array([s.feedback_time for s in steps]),
+        iterations=np.array([s.iterations for s in steps], dtype=int),
+        status=tuple(s.status for s in steps), held_pose=np.array(held),
+        reference=controller.reference, controller=meta["controller"],
+    )  # fmt: skip
+
+
+def _held(controller: Controller, ekf: ExtendedKalmanFilter) -> np.ndarray:
+    current = getattr(controller, "filtered_current", None)
+    c = ekf.current_estimate if current is None else current
+    return controller.reference.held_pose(c)

@@ -1,0 +1,819 @@
+"""Nonlinear model predictive control on the controller's model: :class:`NonlinearMPC`.
+
+The optimal control problem solved at each control time ``t`` from the
+estimated state ``x_hat`` is the planner's multiple-shooting problem
+(:mod:`uv_casadi.ocp.transcription`) with a tracking objective in place of
+the hard target::
+
+    min   sum_{k=1..N} |x_k - r_k|^2_Q  (x Q_N at k = N)
+        + sum_{k=0..N-1} |u_k - u^ref_k|^2_R + |u_k - u_{k-1}|^2_S
+    s.t.  x_0 = x_hat,   x_{k+1} = F(x_k, u_k; numbers)   (RK4, ``substeps`` per interval)
+          thrust bounds (the planner's and the vehicle's), |u_k - u_{k-1}| <= rate_max h,
+          z_min <= z_k <= z_max, spheres kept clear as in ``plan``
+
+over a horizon of ``intervals`` intervals of ``h = horizon / intervals``.
+``numbers`` are the controller's vehicle numbers (``model.numbers``) with
+the current replaced by the estimator's estimate at every step: the
+current is an input of the problem, never a rebuild.  ``u_{-1}`` is the
+thrust applied last.
+
+It is solved by Gauss-Newton SQP.  The objective is a sum of squares of
+terms linear in the variables, so its Gauss-Newton Hessian is exact and
+constant; each iteration linearises the shooting map at the current
+iterate (one call of a compiled C function for all intervals: the next
+states and the exact Jacobians ``A_k``, ``B_k``), condenses the states out
+(``dx = Phi e_0 + Gamma du + c``) and solves the dense QP in the thrusts
+with a CasADi QP solver (qpOASES by default).
+
+* ``method="rti"``: the real-time iteration (Diehl's RTI, as in acados):
+  one SQP iteration per control step, split into a **preparation** phase
+  before the state is known (:meth:`NonlinearMPC.prepare`: shift the
+  previous solution, linearise, condense) and a **feedback** phase
+  (:meth:`NonlinearMPC.feedback`: one QP with the new ``x_hat``).
+* ``method="sqp"``: full re-solves, iterations until the step is below
+  ``tolerance``, at most ``max_iterations``.
+
+The first step of a run, from a guess rather than a previous solution, is
+iterated to convergence (at most ``first_iterations``) whatever the method.
+A step whose QP fails, that does not converge within its budget, or that
+exceeds its ``deadline`` (s of wall-clock time) is *flagged* and the
+shifted previous solution is applied: the loop never stops.  Every thrust
+returned lies within the bounds.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from ..caching import BoundedCache
+from ..errors import InputError
+from ..model.vehicle import VehicleModel
+from ..simulation.integrators import numbers_step
+from ..validation import check_choice, check_instance, check_integer, check_number, check_vector
+from .reference import Reference, unwrap_near
+
+__all__ = ["DEFAULT_WEIGHTS", "MpcOptions", "MpcStep", "NonlinearMPC"]
+
+DEFAULT_WEIGHTS: dict[str, tuple[float, ...]] = {
+    "position": (3000.0, 3000.0, 3000.0),
+    "attitude": (1.0, 2000.0, 4000.0),
+    "velocity": (5.0, 5.0, 5.0),
+    "rate": (5.0, 5.0, 5.0),
+    "thrust": (0.01,),
+    "thrust_rate": (1.0,),
+}
+"""Default weights of the tracking objective: position (1/m^2), attitude
+[roll, pitch, yaw] (1/rad^2; roll is not actuated and only lightly
+weighted), velocity (s^2/m^2), angular rate (s^2/rad^2), thrust (1/N^2)
+and thrust change per interval (1/N^2)."""
+
+METHODS = ("rti", "sqp")
+QP_SOLVERS = ("qpoases", "daqp")
+STATUS_OK = "ok"
+
+
+def _weights(name: str, value: Any, n: int) -> np.ndarray:
+    arr = np.atleast_1d(np.asarray(value, dtype=float)) if not isinstance(value, str) else None
+    if arr is None or arr.ndim != 1 or arr.size not in (1, n):
+        raise InputError(f"weights[{name!r}]", f"must be 1 or {n} numbers, got {value!r}")
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise InputError(f"weights[{name!r}]", f"must be finite and >= 0, got {value!r}")
+    return np.broadcast_to(arr, (n,)).astype(float)
+
+
+@dataclass(frozen=True)
+class MpcOptions:
+    """The options of a :class:`NonlinearMPC`, validated.
+
+    Attributes
+    ----------
+    horizon : float
+        Prediction horizon (s); default 8.
+    intervals : int
+        Shooting intervals over the horizon; default 40.
+    substeps : int
+        RK4 steps per interval; default 2.
+    method : {"rti", "sqp"}
+        One SQP iteration per step (real-time iteration) or iterations to
+        convergence.
+    max_iterations : int
+        SQP iterations allowed per step with ``"sqp"`` (the budget in
+        iterations, the same on every machine).
+    first_iterations : int
+        SQP iterations allowed at the first step of a run.
+    tolerance : float
+        ``"sqp"`` stops when no thrust changes by more than this (N).
+    deadline : float or None
+        Wall-clock budget of a step (s); ``None``: none (seeded runs are
+        then the same on every machine).
+    thrust_min, thrust_max : float or sequence of float
+        The controller's bounds (N); the vehicle's saturation is applied
+        on top.
+    rate_max : float or None
+        Bound on the thrust's rate of change (N/s).
+    depth_window : (float, float) or None
+        (z_min, z_max) (m, down positive).
+    obstacles : sequence of (x, y, z, radius)
+        Spheres (m) kept clear by the hull radius plus ``clearance``.
+    clearance : float
+        Margin (m) from each obstacle.
+    weights : dict
+        Overrides of :data:`DEFAULT_WEIGHTS` by key.
+    terminal_factor : float
+        The last stage's state weight is ``terminal_factor`` times Q.
+    qp_solver : {"qpoases", "daqp"}
+    compiled : bool or None
+        Compile the linearisation to C (``None``: unless ``UV_CASADI_NO_COMPILE``).
+    current_filter : float
+        Time constant (s) of the first-order filter through which the
+        estimated current reaches the model (0: none); default 5.
+    """
+
+    horizon: float = 8.0
+    intervals: int = 40
+    substeps: int = 2
+    method: str = "rti"
+    max_iterations: int = 10
+    first_iterations: int = 30
+    tolerance: float = 1e-3
+    deadline: float | None = None
+    thrust_min: Any = -40.0
+    thrust_max: Any = 40.0
+    rate_max: float | None = None
+    depth_window: tuple[float, float] | None = None
+    obstacles: Any = ()
+    clearance: float = 0.2
+    weights: Any = field(default_factory=dict)
+    terminal_factor: float = 10.0
+    qp_solver: str = "qpoases"
+    compiled: bool | None = None
+    current_filter: float = 5.0
+
+    def __post_init__(self) -> None:
+        def put(name: str, value: Any) -> None:
+            object.__setattr__(self, name, value)
+
+        put("horizon", check_number("horizon", self.horizon, unit="s", positive=True))
+        put("intervals", check_integer("intervals", self.intervals, minimum=2, maximum=400))
+        put("substeps", check_integer("substeps", self.substeps, minimum=1, maximum=20))
+        put("method", check_choice("method", self.method, METHODS))
+        put("max_iterations", check_integer("max_iterations", self.max_iterations, minimum=1))
+        put("first_iterations", check_integer("first_iterations", self.first_iterations,
+                                              minimum=1))  # fmt: skip
+        put("tolerance", check_number("tolerance", self.tolerance, unit="N", positive=True))
+        if self.deadline is not None:
+            put("deadline", check_number("deadline", self.deadline, unit="s", positive=True))
+        for name in ("thrust_min", "thrust_max"):
+            value = getattr(self, name)
+            if np.ndim(value) == 0:
+                put(name, check_number(name, value, unit="N"))
+            else:
+                put(name, tuple(float(v) for v in check_vector(name, value, len(value), unit="N")))
+        if self.rate_max is not None:
+            put("rate_max", check_number("rate_max", self.rate_max, unit="N/s", positive=True))
+        if self.depth_window is not None:
+            zl, zh = check_vector("depth_window", self.depth_window, 2, unit="m",
+                                  what="(z_min, z_max)")  # fmt: skip
+            if not zl < zh:
+                raise InputError(
+                    "depth_window", f"must have z_min < z_max, got {self.depth_window}"
+                )
+            put("depth_window", (float(zl), float(zh)))
+        obstacles = [] if self.obstacles is None else list(self.obstacles)
+        obs = []
+        for i, o in enumerate(obstacles):
+            v = check_vector(f"obstacles[{i}]", o, 4, unit="m", what="(x, y, z, radius)")
+            if v[3] <= 0:
+                raise InputError(f"obstacles[{i}]", f"must have a positive radius, got {v[3]:g}")
+            obs.append(tuple(float(x) for x in v))
+        put("obstacles", tuple(obs))
+        put("clearance", check_number("clearance", self.clearance, unit="m", non_negative=True))
+        check_instance("weights", self.weights, dict, "of weight names to numbers")
+        unknown = set(self.weights) - set(DEFAULT_WEIGHTS)
+        if unknown:
+            raise InputError(
+                "weights",
+                f"has unknown keys {sorted(unknown)}; expected some of {sorted(DEFAULT_WEIGHTS)}",
+            )
+        put("terminal_factor", check_number("terminal_factor", self.terminal_factor,
+                                            non_negative=True))  # fmt: skip
+        put("qp_solver", check_choice("qp_solver", self.qp_solver, QP_SOLVERS))
+        put("current_filter", check_number("current_filter", self.current_filter, unit="s",
+                                           non_negative=True))  # fmt: skip
+
+    @property
+    def interval(self) -> float:
+        """Length of one interval, h (s)."""
+        return self.horizon / self.intervals
+
+    def weight(self, name: str, n: int) -> np.ndarray:
+        """The weights of one group (n values)."""
+        return _weights(name, self.weights.get(name, DEFAULT_WEIGHTS[name]), n)
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready options."""
+        out: dict[str, Any] = {}
+        for name in self.__dataclass_fields__:
+            value = getattr(self, name)
+            out[name] = [list(v) for v in value] if name == "obstacles" else value
+        out["weights"] = {k: self.weight(k, len(v) if k not in ("thrust", "thrust_rate") else 1)
+                          .tolist() for k, v in DEFAULT_WEIGHTS.items()}  # fmt: skip
+        return out
+
+
+@dataclass
+class MpcStep:
+    """One control step.
+
+    Attributes
+    ----------
+    thrust : numpy.ndarray, shape (n_thrusters,)
+        The thrust to apply now (N), within the bounds.
+    status : str
+        ``"ok"``, or why the step was flagged: ``"qp_failed"``,
+        ``"budget"`` (not converged within ``max_iterations``) or
+        ``"deadline"``.
+    iterations : int
+        SQP iterations taken.
+    solve_time, prepare_time, feedback_time : float
+        Wall time (s): in all, and of the two phases (the feedback phase is
+        the latency between the state's arrival and the thrust).
+    states : numpy.ndarray, shape (N + 1, 12)
+        The predicted states over the horizon.
+    thrusts : numpy.ndarray, shape (N, n_thrusters)
+        The predicted thrusts.
+    """
+
+    thrust: np.ndarray
+    status: str
+    iterations: int
+    solve_time: float
+    prepare_time: float
+    feedback_time: float
+    states: np.ndarray
+    thrusts: np.ndarray
+
+    @property
+    def flagged(self) -> bool:
+        """The step did not end with a solved QP in its budget."""
+        return self.status != STATUS_OK
+
+
+def _interval_function(model: VehicleModel, substeps: int) -> ca.Function:
+    """``mpc_interval(state, thrust, h, numbers) -> (next_state, A, B)``: ``substeps`` RK4 steps."""
+    step = numbers_step(model, "rk4")
+    n_num = step.size1_in(3)
+    x = ca.SX.sym("state", 12)
+    u = ca.SX.sym("thrust", model.n_thrusters)
+    h = ca.SX.sym("h")
+    numbers = ca.SX.sym("numbers", n_num)
+    xn = x
+    for _ in range(substeps):
+        xn = step(xn, u, h / substeps, numbers)[0]
+    a = ca.densify(ca.jacobian(xn, x))
+    b = ca.densify(ca.jacobian(xn, u))
+    xn, a, b = ca.cse([xn, a, b])
+    return ca.Function(
+        f"mpc_interval_{substeps}", [x, u, h, numbers], [xn, a, b],
+        ["state", "thrust", "h", "numbers"], ["next_state", "A", "B"],
+    )  # fmt: skip
+
+
+class IntervalKernel:
+    """The shooting map of every interval and its Jacobians, in one call.
+
+    The interval Function is compiled to C once per model structure and
+    number of RK4 sub-steps (cached on disk, :mod:`uv_casadi.closedloop.kernel`)
+    and called interval by interval through ctypes on preallocated buffers;
+    where no compiler works (or ``compiled=False``), the interpreted
+    Function is mapped over the intervals.
+
+    Parameters
+    ----------
+    function : casadi.Function
+        ``mpc_interval`` of :func:`_interval_function`.
+    compiled : bool or None
+        As :class:`~uv_casadi.closedloop.kernel.FunctionKernel`.
+    """
+
+    def __init__(self, function: ca.Function, compiled: bool | None = None) -> None:
+        import ctypes
+        import warnings
+
+        from ..closedloop.kernel import _load, compile_disabled
+        from ..errors import CompilationError, CompilerWarning
+
+        self.function = function
+        self.m = function.size1_in(1)
+        self.n_num = function.size1_in(3)
+        self._c: Any = None
+        self._maps: dict[int, ca.Function] = {}
+        self._buffers: dict[int, Any] = {}
+        want = (not compile_disabled()) if compiled is None else bool(compiled)
+        if want:
+            try:
+                self._c = _load(function)
+            except CompilationError as exc:
+                warnings.warn(
+                    f"no C compiler could build {function.name()} ({exc}); "
+                    "using the interpreted CasADi function", CompilerWarning, stacklevel=3,
+                )  # fmt: skip
+        if self._c is not None:
+            n_arg, n_res, n_iw, n_w = self._c[2]
+            self._iw = (ctypes.c_longlong * max(n_iw, 1))()
+            self._w = (ctypes.c_double * max(n_w, 1))()
+            self._n_arg, self._n_res = max(n_arg, 4), max(n_res, 3)
+
+    @property
+    def is_compiled(self) -> bool:
+        """Whether the compiled C code is in use."""
+        return self._c is not None
+
+    def _setup(self, N: int) -> Any:
+        import ctypes
+
+        if N in self._buffers:
+            return self._buffers[N]
+        m = self.m
+        X, U = np.zeros((N, 12)), np.zeros((N, m))
+        h, numbers = np.zeros(1), np.zeros(self.n_num)
+        nxt, A, B = np.zeros((N, 12)), np.zeros((N, 144)), np.zeros((N, 12 * m))
+        dbl = ctypes.c_double
+        dbl_p = ctypes.POINTER(dbl)
+        size = ctypes.sizeof(dbl)
+
+        def at(arr: np.ndarray, k: int, width: int) -> Any:
+            return ctypes.cast(arr.ctypes.data + k * width * size, dbl_p)
+
+        calls = []
+        for k in range(N):
+            args = (dbl_p * self._n_arg)(at(X, k, 12), at(U, k, m), at(h, 0, 1),
+                                          at(numbers, 0, 0))  # fmt: skip
+            res = (dbl_p * self._n_res)(at(nxt, k, 12), at(A, k, 144), at(B, k, 12 * m))
+            calls.append((args, res))
+        self._buffers[N] = (X, U, h, numbers, nxt, A, B, calls)
+        return self._buffers[N]
+
+    def __call__(
+        self, X: np.ndarray, U: np.ndarray, h: float, numbers: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Next states (N, 12), A (N, 12, 12), B (N, 12, m) of states (N, 12), thrusts (N, m)."""
+        N, m = X.shape[0], self.m
+        if self._c is None:
+            fn = self._maps.get(N)
+            if fn is None:
+                fn = self._maps[N] = self.function.map("mpc_linearise", "serial", N,
+                                                       [2, 3], [])  # fmt: skip
+            nxt, A, B = fn(X.T, U.T, h, numbers)
+            return (np.asarray(nxt).T,
+                    np.asarray(A).reshape(12, N, 12).transpose(1, 0, 2),
+                    np.asarray(B).reshape(12, N, m).transpose(1, 0, 2))  # fmt: skip
+        bX, bU, bh, bnum, nxt, A, B, calls = self._setup(N)
+        bX[:] = X
+        bU[:] = U
+        bh[0] = h
+        bnum[:] = numbers
+        fn = self._c[1]
+        iw, w = self._iw, self._w
+        for args, res in calls:
+            if fn(args, res, iw, w, 0):
+                raise RuntimeError(f"compiled {self.function.name()}: evaluation failed")
+        # column-major blocks: A_k = A[k].reshape(12, 12, order="F")
+        return (nxt.copy(), A.reshape(N, 12, 12).transpose(0, 2, 1).copy(),
+                B.reshape(N, m, 12).transpose(0, 2, 1).copy())  # fmt: skip
+
+
+_KERNELS: BoundedCache[IntervalKernel] = BoundedCache(16)
+
+
+def _kernel_for(model: VehicleModel, substeps: int, compiled: bool | None) -> IntervalKernel:
+    """One :class:`IntervalKernel` per (structure, sub-steps, compiled) in a process."""
+    key = (model.parametric.structure, substeps, compiled)
+    return _KERNELS.get(key, lambda: IntervalKernel(_interval_function(model, substeps), compiled))
+
+
+class NonlinearMPC:
+    """NMPC of a vehicle toward a :class:`~uv_casadi.control.Reference` (see the module docstring).
+
+    Parameters
+    ----------
+    model : VehicleModel
+        The controller's model (its numbers, not the plant's); its terms
+        must include ``current``.  It runs on the model's Euler twin.
+    reference : Reference
+        What to aim at (:meth:`Reference.hold`, :meth:`Reference.track`).
+    options : MpcOptions, optional
+        Or keyword arguments of :class:`MpcOptions`.
+    **kwargs
+        Fields of :class:`MpcOptions` (when ``options`` is not given).
+
+    Examples
+    --------
+    >>> mpc = NonlinearMPC(build_model(terms="full"), Reference.hold([1, 0, 0, 0, 0, 0]))
+    >>> step = mpc.control(0.0, x_hat, current=np.zeros(3))
+    >>> step.thrust
+    """
+
+    def __init__(
+        self,
+        model: VehicleModel,
+        reference: Reference,
+        options: MpcOptions | None = None,
+        **kwargs: Any,
+    ) -> None:
+        check_instance("model", model, VehicleModel, "build one with build_model")
+        check_instance("reference", reference, Reference, "Reference.hold(...) or .track(...)")
+        if options is None:
+            options = MpcOptions(**kwargs)
+        elif kwargs:
+            raise InputError("options", f"give MpcOptions or keywords, not both ({sorted(kwargs)})")
+        check_instance("options", options, MpcOptions)
+        if "current" not in model.structure.terms:
+            raise InputError(
+                "model", f"must include the 'current' term (its terms: {model.structure.terms})"
+            )
+        if model.structure.lag:
+            raise InputError(
+                "model", "must have no thruster lag (the controller's thrust is its state's input)"
+            )
+        self.model = model
+        self.euler = model.with_kinematics("euler")
+        self.reference = reference
+        self.options = options
+        opts = options
+        m, N = model.n_thrusters, opts.intervals
+        if reference.thrusts.shape[1] != m:
+            raise InputError(
+                "reference", f"has {reference.thrusts.shape[1]} thrusters, the model {m}"
+            )
+        self.n_thrusters = m
+        lo, hi = (np.broadcast_to(np.asarray(v, dtype=float), (m,)) for v in
+                  (opts.thrust_min, opts.thrust_max))  # fmt: skip
+        vlo, vhi = (np.asarray(b, dtype=float) for b in model.params.thrust_bounds)
+        self.thrust_min = np.maximum(lo, vlo)
+        self.thrust_max = np.minimum(hi, vhi)
+        if np.any(self.thrust_min > self.thrust_max):
+            raise InputError(
+                "thrust_min", f"leaves no thrust within the vehicle's saturation {vlo}..{vhi} N"
+            )
+        self._kernel = _kernel_for(self.euler, opts.substeps, opts.compiled)
+        self._numbers = np.array(self.euler.numbers, dtype=float)
+        self._current_slice = self.euler.parametric.derived.slice_of("current")
+        # weights, stage by stage (stages 1..N; the last times terminal_factor)
+        q = np.concatenate([opts.weight("position", 3), opts.weight("attitude", 3),
+                            opts.weight("velocity", 3), opts.weight("rate", 3)])  # fmt: skip
+        qbar = np.tile(q, N)
+        qbar[-12:] *= opts.terminal_factor
+        self._qbar = qbar
+        self._r = float(opts.weight("thrust", 1)[0])
+        self._s = float(opts.weight("thrust_rate", 1)[0])
+        # difference operator on the stacked thrusts: (D u)_k = u_k - u_{k-1}
+        n_u = m * N
+        D = np.eye(n_u) - np.eye(n_u, k=-m)
+        self._D = D
+        self._DtD = D.T @ D
+        n_rows = 0
+        if opts.depth_window is not None:
+            n_rows += N
+        if opts.rate_max is not None:
+            n_rows += n_u
+        n_rows += N * len(opts.obstacles)
+        self._n_rows = n_rows
+        qp = {"h": ca.Sparsity.dense(n_u, n_u), "a": ca.Sparsity.dense(n_rows, n_u)}
+        qp_opts: dict[str, Any] = {"error_on_fail": False}
+        if opts.qp_solver == "qpoases":
+            qp_opts.update({"printLevel": "none", "sparse": False, "nWSR": 20 * n_u})
+        self._qp = ca.conic("mpc_qp", opts.qp_solver, qp, qp_opts)
+        self._hull = float(model.params.hull_radius) + opts.clearance
+        self.reset()
+
+    # -- state of a run ------------------------------------------------------------
+    def reset(self, thrust0: Any = None) -> NonlinearMPC:
+        """Forget the previous solution (a new run); ``thrust0``: the thrust applied before (N)."""
+        m = self.n_thrusters
+        self._u_prev = np.zeros(m) if thrust0 is None else check_vector("thrust0", thrust0, m)
+        self._X: np.ndarray | None = None
+        self._U: np.ndarray | None = None
+        self._t: float | None = None
+        self._prepared: dict[str, Any] | None = None
+        self._current: np.ndarray | None = None
+        self.n_flagged = 0
+        return self
+
+    @property
+    def filtered_current(self) -> np.ndarray | None:
+        """The current (NED, m/s) the model used at the last step (the filtered estimate)."""
+        return None if self._current is None else self._current.copy()
+
+    @property
+    def solution(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The last predicted (states (N + 1, 12), thrusts (N, m)); None before the first step."""
+        if self._X is None or self._U is None:
+            return None
+        return self._X.copy(), self._U.copy()
+
+    # -- the two phases ------------------------------------------------------------
+    def _guess(self, t: float, current: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The previous solution shifted to the grid from ``t``, or the reference."""
+        opts = self.options
+        grid = t + opts.interval * np.arange(opts.intervals + 1)
+        if self._X is None or self._U is None or self._t is None:
+            _, U = self.reference.sample(grid, current)
+            return np.zeros((grid.size, 12)), U  # states from the estimate at the feedback
+        old = self._t + opts.interval * np.arange(opts.intervals + 1)
+        X = np.empty_like(self._X)
+        for j in range(12):
+            X[:, j] = np.interp(grid, old, self._X[:, j])
+        idx = np.clip(np.searchsorted(old, grid[:-1], side="right") - 1, 0, opts.intervals - 1)
+        U = self._U[idx]
+        return X, U
+
+    def _simulate(self, x0: np.ndarray, U: np.ndarray, numbers: np.ndarray) -> np.ndarray:
+        """States from ``x0`` under the thrusts ``U`` (N, m) through the shooting map."""
+        X = np.empty((U.shape[0] + 1, 12))
+        X[0] = x0
+        h = self.options.interval
+        for k in range(U.shape[0]):
+            X[k + 1] = self._kernel(X[k : k + 1], U[k : k + 1], h, numbers)[0][0]
+        return X
+
+    def _cost(self, X: np.ndarray, U: np.ndarray, ref_X: np.ndarray, ref_U: np.ndarray) -> float:
+        """The tracking objective of states (N + 1, 12) and thrusts (N, m)."""
+        ref_X = ref_X.copy()
+        for j in (3, 5):
+            ref_X[:, j] -= ref_X[0, j] - unwrap_near(ref_X[0, j], X[0, j])
+        e = (X[1:] - ref_X[1:]).reshape(-1)
+        u = U.reshape(-1)
+        b = np.zeros_like(u)
+        b[: self.n_thrusters] = self._u_prev
+        du = self._D @ u - b
+        return float(self._qbar @ (e * e) + self._r * np.sum((u - ref_U.reshape(-1)) ** 2)
+                     + self._s * (du @ du))  # fmt: skip
+
+    def _linearise(self, X: np.ndarray, U: np.ndarray, numbers: np.ndarray) -> dict[str, Any]:
+        """Shooting gaps, Jacobians and the forward sensitivities of the states to the thrusts."""
+        N, m = self.options.intervals, self.n_thrusters
+        nxt, A, B = self._kernel(X[:-1], U, self.options.interval, numbers)
+        d = nxt - X[1:]  # (N, 12): the shooting gaps
+        Phi = np.empty((N + 1, 12, 12))
+        Gam = np.zeros((N + 1, 12, m * N))  # d x_k / d u, block-lower-triangular
+        c = np.zeros((N + 1, 12))
+        Phi[0] = np.eye(12)
+        for k in range(N):
+            Ak = A[k]
+            Phi[k + 1] = Ak @ Phi[k]
+            c[k + 1] = Ak @ c[k] + d[k]
+            if k:
+                Gam[k + 1, :, : k * m] = Ak @ Gam[k, :, : k * m]
+            Gam[k + 1, :, k * m : (k + 1) * m] = B[k]
+        return {"A": A, "B": B, "d": d, "Phi": Phi, "Gam": Gam, "c": c,
+                "gap": float(np.abs(d).max())}  # fmt: skip
+
+    def prepare(self, t: float, current: Any = None) -> None:
+        """Preparation phase at control time ``t`` (s): shift, linearise, condense.
+
+        ``current`` is the estimated current (NED, m/s) the model uses.
+        """
+        wall0 = time.perf_counter()
+        c = np.zeros(3) if current is None else np.asarray(current, dtype=float).reshape(3)
+        tau = self.options.current_filter
+        if self._current is None or self._t is None or tau == 0:
+            self._current = c.copy()
+        else:  # the estimate through a first-order filter: a current is slow, its estimate not
+            alpha = 1.0 - np.exp(-max(float(t) - self._t, 0.0) / tau)
+            self._current = self._current + alpha * (c - self._current)
+        c = self._current.copy()
+        numbers = self._numbers.copy()
+        numbers[self._current_slice] = c
+        X, U = self._guess(float(t), c)
+        ref_X, ref_U = self.reference.sample(
+            t + self.options.interval * np.arange(self.options.intervals + 1), c, float(X[0, 5])
+        )
+        self._prepared = {
+            "t": float(t), "current": c, "numbers": numbers, "X": X, "U": U,
+            "ref_X": ref_X, "ref_U": ref_U, "first": self._X is None,
+            "lin": self._condense(X, U, ref_X, ref_U, numbers),
+            "time": time.perf_counter() - wall0,
+        }  # fmt: skip
+
+    def _condense(
+        self, X: np.ndarray, U: np.ndarray, ref_X: np.ndarray, ref_U: np.ndarray,
+        numbers: np.ndarray,
+    ) -> dict[str, Any]:  # fmt: skip
+        opts = self.options
+        N, m = opts.intervals, self.n_thrusters
+        # angles of the reference on the same turn as the iterate
+        ref_X = ref_X.copy()
+        for j in (3, 5):
+            shift = ref_X[0, j] - unwrap_near(ref_X[0, j], X[0, j])
+            ref_X[:, j] -= shift
+        lin = self._linearise(X, U, numbers)
+        A, B, Phi, Gam = lin["A"], lin["B"], lin["Phi"], lin["Gam"]
+        Q = self._qbar.reshape(N, 12)  # stage k + 1's weights in row k
+        y = X[1:] + lin["c"][1:] - ref_X[1:]  # (N, 12): the state residuals at e0 = 0, du = 0
+        # backward: P_k = Q_k + A_k' P_{k+1} A_k (the cost-to-go of a state change at
+        # stage k) and w_k = Q_k y_k + A_k' w_{k+1}; then row block i of the condensed
+        # Hessian is B_i' P_{i+1} Gamma_{i+1} (left of the diagonal), of the gradient
+        # B_i' w_{i+1}, of d gradient / d e0 B_i' P_{i+1} Phi_{i+1}
+        n_u = m * N
+        H = np.zeros((n_u, n_u))
+        g0 = np.empty(n_u)
+        Gx = np.empty((n_u, 12))
+        Pk = np.diag(Q[N - 1])
+        wk = Q[N - 1] * y[N - 1]
+        for i in range(N - 1, -1, -1):  # P, w are P_{i+1}, w_{i+1}
+            BtP = B[i].T @ Pk
+            H[i * m : (i + 1) * m, : (i + 1) * m] = BtP @ Gam[i + 1, :, : (i + 1) * m]
+            g0[i * m : (i + 1) * m] = B[i].T @ wk
+            Gx[i * m : (i + 1) * m] = BtP @ Phi[i + 1]
+            if i:
+                Ai = A[i]
+                Pk = np.diag(Q[i - 1]) + Ai.T @ Pk @ Ai
+                wk = Q[i - 1] * y[i - 1] + Ai.T @ wk
+        H = np.tril(H) + np.tril(H, -1).T
+        H += self._r * np.eye(n_u) + self._s * self._DtD
+        u_bar = U.reshape(-1)
+        b = np.zeros(n_u)
+        b[:m] = self._u_prev
+        g0 += self._r * (u_bar - ref_U.reshape(-1)) + self._s * (self._D.T @ (self._D @ u_bar - b))
+        try:
+            chol = scipy.linalg.cho_factor(H, lower=True, check_finite=False)
+            k0 = -scipy.linalg.cho_solve(chol, g0, check_finite=False)
+            K = -scipy.linalg.cho_solve(chol, Gx, check_finite=False)
+        except (np.linalg.LinAlgError, ValueError):
+            k0 = K = None
+        rows: list[np.ndarray] = []
+        lo: list[np.ndarray] = []
+        hi: list[np.ndarray] = []
+        rows_x: list[np.ndarray] = []  # how each row's value moves with e0
+        if opts.depth_window is not None:
+            zrows = lin["Gam"][1:, 2, :]
+            zval = X[1:, 2] + lin["c"][1:, 2]
+            rows.append(zrows)
+            rows_x.append(lin["Phi"][1:, 2, :])
+            lo.append(opts.depth_window[0] - zval)
+            hi.append(opts.depth_window[1] - zval)
+        if opts.rate_max is not None:
+            lim = opts.rate_max * opts.interval
+            du = self._D @ u_bar - b
+            rows.append(self._D)
+            rows_x.append(np.zeros((m * N, 12)))
+            lo.append(-lim - du)
+            hi.append(lim - du)
+        for ox, oy, oz, rad in opts.obstacles:
+            centre = np.array([ox, oy, oz])
+            pos = X[1:, 0:3] + lin["c"][1:, 0:3]
+            diff = pos - centre
+            dist = np.maximum(np.linalg.norm(diff, axis=1), 1e-9)
+            normal = diff / dist[:, None]
+            rows.append(np.einsum("kj,kju->ku", normal, lin["Gam"][1:, 0:3, :]))
+            rows_x.append(np.einsum("kj,kjx->kx", normal, lin["Phi"][1:, 0:3, :]))
+            lo.append(rad + self._hull - dist)
+            hi.append(np.full(N, np.inf))
+        A_rows = np.vstack(rows) if rows else np.zeros((0, m * N))
+        return {
+            "H": H, "g0": g0, "Gx": Gx, "k0": k0, "K": K, "lin": lin,
+            "A": A_rows, "A_x": np.vstack(rows_x) if rows_x else np.zeros((0, 12)),
+            "lba": np.concatenate(lo) if lo else np.zeros(0),
+            "uba": np.concatenate(hi) if hi else np.zeros(0),
+            "ref_X": ref_X,
+        }  # fmt: skip
+
+    def _qp_step(self, cond: dict[str, Any], U: np.ndarray, e0: np.ndarray) -> tuple[Any, bool]:
+        m = self.n_thrusters
+        u_bar = U.reshape(-1)
+        lbx = np.tile(self.thrust_min, self.options.intervals) - u_bar
+        ubx = np.tile(self.thrust_max, self.options.intervals) - u_bar
+        if not (np.all(np.isfinite(cond["g0"])) and np.all(np.isfinite(cond["H"]))):
+            return np.zeros(m * self.options.intervals), False
+        shift = cond["A_x"] @ e0
+        if cond["k0"] is not None:  # the unconstrained minimiser, if it keeps every bound
+            du = cond["k0"] + cond["K"] @ e0
+            tol = 1e-9
+            if np.all(du >= lbx - tol) and np.all(du <= ubx + tol):
+                if not cond["A"].shape[0]:
+                    return du, True
+                row = cond["A"] @ du
+                if np.all(row >= cond["lba"] - shift - tol) and np.all(
+                    row <= cond["uba"] - shift + tol
+                ):
+                    return du, True
+        g = cond["g0"] + cond["Gx"] @ e0
+        res = self._qp(h=cond["H"], g=g, a=cond["A"], lba=cond["lba"] - shift,
+                       uba=cond["uba"] - shift, lbx=lbx, ubx=ubx)  # fmt: skip
+        ok = bool(self._qp.stats().get("success", False))
+        du = np.asarray(res["x"], dtype=float).reshape(-1)
+        if not ok or not np.all(np.isfinite(du)):
+            return np.zeros(m * self.options.intervals), False
+        return du, True
+
+    def feedback(self, x_hat: Any) -> MpcStep:
+        """Feedback phase: the thrust for the estimated state ``x_hat`` (12,) at the prepared t."""
+        if self._prepared is None:
+            raise RuntimeError("call prepare(t, current) before feedback(x_hat)")
+        prep = self._prepared
+        self._prepared = None
+        wall0 = time.perf_counter()
+        opts = self.options
+        N, m = opts.intervals, self.n_thrusters
+        x_hat = np.array(x_hat, dtype=float).reshape(-1)[:12]
+        X, U, cond = prep["X"], prep["U"], prep["lin"]
+        # from a guess (the first step, or after a failure) and with "sqp": Gauss-Newton
+        # on the states the thrusts give, with a backtracking line search on the cost
+        # (full Newton steps from far-off states oscillate between the bounds); the RTI
+        # takes the one full step of multiple shooting
+        searching = prep["first"] or opts.method == "sqp"
+        x_hat[3:6] = unwrap_near(x_hat[3:6], X[0, 3:6])
+        J = np.inf
+        if searching:
+            X = self._simulate(x_hat, U, prep["numbers"])
+            cond = self._condense(X, U, prep["ref_X"], prep["ref_U"], prep["numbers"])
+            J = self._cost(X, U, prep["ref_X"], prep["ref_U"])
+        budget = opts.first_iterations if prep["first"] else (
+            1 if opts.method == "rti" else opts.max_iterations)  # fmt: skip
+        status = STATUS_OK
+        iterations = 0
+        fallback_U = U
+        converged = False
+        while iterations < budget:
+            e0 = x_hat - X[0]
+            du, ok = self._qp_step(cond, U, e0)
+            iterations += 1
+            if not ok:
+                status = "qp_failed"
+                break
+            lin = cond["lin"]
+            dX = (np.einsum("kij,j->ki", lin["Phi"], e0) + np.einsum("kiu,u->ki", lin["Gam"], du)
+                  + lin["c"])  # fmt: skip
+            if searching:  # damped: the states the thrusts give, the cost made to fall
+                du_mat = du.reshape(N, m)
+                alpha, accepted = 1.0, False
+                while alpha > 1e-3:
+                    U_try = U + alpha * du_mat
+                    X_try = self._simulate(x_hat, U_try, prep["numbers"])
+                    J_try = self._cost(X_try, U_try, prep["ref_X"], prep["ref_U"])
+                    if np.isfinite(J_try) and J_try <= J:
+                        accepted = True
+                        break
+                    alpha *= 0.5
+                if not accepted:
+                    converged = True  # no descent left along the Gauss-Newton direction
+                    break
+                X, U, J = X_try, U_try, J_try
+                du = alpha * du
+            else:
+                U = U + du.reshape(N, m)
+                X = X + dX
+            if float(np.abs(du).max(initial=0.0)) < opts.tolerance:
+                converged = True
+                break
+            if opts.deadline is not None and (
+                prep["time"] + time.perf_counter() - wall0 > opts.deadline
+            ):
+                break
+            if iterations < budget:
+                cond = self._condense(X, U, prep["ref_X"], prep["ref_U"], prep["numbers"])
+        feedback_time = time.perf_counter() - wall0
+        total = prep["time"] + feedback_time
+        if status == STATUS_OK and opts.deadline is not None and total > opts.deadline:
+            status = "deadline"
+        if status == STATUS_OK and budget > 1 and not converged:
+            status = "budget"
+        restart = False
+        if status in ("qp_failed", "deadline"):
+            X, U = prep["X"], fallback_U
+            restart = status == "qp_failed"
+        if not (np.all(np.isfinite(X)) and np.all(np.isfinite(U))):
+            X, U, restart = prep["X"], np.zeros_like(U), True
+            status = "qp_failed"
+        U = np.clip(np.nan_to_num(U), self.thrust_min, self.thrust_max)
+        thrust = U[0].copy()
+        self._X, self._U, self._t = X, U, prep["t"]
+        if restart:  # start the next step afresh, from the reference, with first_iterations
+            self._X = None
+        self.n_flagged += status != STATUS_OK
+        self._u_prev = thrust
+        return MpcStep(thrust, status, iterations, total, prep["time"], feedback_time,
+                       X.copy(), U.copy())  # fmt: skip
+
+    def control(self, t: float, x_hat: Any, current: Any = None) -> MpcStep:
+        """Both phases at once: the thrust at time ``t`` (s) for the estimate ``x_hat`` (12,)."""
+        self.prepare(t, current)
+        return self.feedback(x_hat)
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready description of the controller."""
+        return {
+            "controller": "nmpc",
+            "model": self.model.describe(),
+            "options": self.options.describe(),
+            "thrust_min": self.thrust_min.tolist(),
+            "thrust_max": self.thrust_max.tolist(),
+            "compiled": self._kernel.is_compiled,
+        }

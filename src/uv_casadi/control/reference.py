@@ -1,0 +1,190 @@
+"""What a controller aims at: a pose to hold, or a planned trajectory then its end pose.
+
+A :class:`Reference` is sampled on the controller's horizon grid
+(:meth:`Reference.sample`): states by linear interpolation of the plan (angles
+unwrapped, so a yaw of 179 deg then -179 deg is a 2 deg turn), thrusts held
+over each of the plan's intervals; past the plan's end, its end pose at rest
+with zero thrust.
+
+In a current, a finless hull whose thrusters push along its axis can hold a
+position only facing into the water (the only force it can make is along its
+axis, and at rest over the ground the drag of the water passing it is along
+the current); ``into_current`` makes the held heading that one, from the
+current the controller estimates, once its horizontal speed exceeds
+``current_threshold``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from ..ocp.result import PlanResult
+from ..simulation.results import Trajectory
+from ..validation import check_instance, check_number, check_vector
+
+__all__ = ["DEFAULT_CURRENT_THRESHOLD", "Reference", "heading_into_current", "unwrap_near"]
+
+DEFAULT_CURRENT_THRESHOLD = 0.1
+"""Horizontal current speed (m/s) above which a held heading faces into the current."""
+
+DEFAULT_TURN_RATE = 0.5
+"""Rate (rad/s) at which the held heading turns from the plan's last heading to the one
+facing into the current: a reference that jumps by 180 deg asks for thrusts the linearised
+problem cannot give."""
+
+
+def unwrap_near(angle: np.ndarray | float, near: np.ndarray | float) -> np.ndarray:
+    """``angle`` plus the multiple of 2 pi that brings it nearest ``near`` (rad)."""
+    a = np.asarray(angle, dtype=float)
+    return a - 2 * np.pi * np.round((a - np.asarray(near, dtype=float)) / (2 * np.pi))
+
+
+def heading_into_current(current: np.ndarray) -> float:
+    """The yaw (rad) that faces into a current (NED, m/s): the nose up-stream."""
+    return float(np.arctan2(-current[1], -current[0]))
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A reference for a controller: a planned trajectory (or none), then a pose at rest.
+
+    Build one with :meth:`hold` or :meth:`track`.
+
+    Attributes
+    ----------
+    times : numpy.ndarray, shape (n + 1,)
+        The plan's times (s); a single 0 for a pure hold.
+    states : numpy.ndarray, shape (n + 1, 12)
+        The plan's states [eta; nu] (m, rad, m/s, rad/s), angles unwrapped.
+    thrusts : numpy.ndarray, shape (n, n_thrusters)
+        The plan's thrust over each interval (N).
+    into_current : bool
+        Past the plan, hold the heading that faces into the estimated current.
+    current_threshold : float
+        Horizontal current speed (m/s) from which ``into_current`` acts.
+    turn_rate : float
+        Rate (rad/s) at which the held heading turns into the current after
+        the plan's end.
+    """
+
+    times: np.ndarray
+    states: np.ndarray
+    thrusts: np.ndarray
+    into_current: bool = True
+    current_threshold: float = DEFAULT_CURRENT_THRESHOLD
+    turn_rate: float = DEFAULT_TURN_RATE
+
+    @classmethod
+    def hold(
+        cls,
+        pose: object,
+        n_thrusters: int = 4,
+        *,
+        into_current: bool = True,
+        current_threshold: float = DEFAULT_CURRENT_THRESHOLD,
+    ) -> Reference:
+        """Hold a pose [x, y, z, phi, theta, psi] (m, rad) at rest.
+
+        Parameters
+        ----------
+        pose : 6 floats
+            The pose to hold (m, rad).
+        n_thrusters : int, optional
+            The vehicle's thruster count (default 4).
+        into_current, current_threshold
+            As the attributes.
+        """
+        p = check_vector("target", pose, 6, unit="m, rad", what="[x, y, z, phi, theta, psi]")
+        state = np.concatenate([p, np.zeros(6)])
+        threshold = check_number("current_threshold", current_threshold, unit="m/s",
+                                 non_negative=True)  # fmt: skip
+        return cls(np.zeros(1), state[None, :], np.zeros((0, n_thrusters)), bool(into_current),
+                   threshold)  # fmt: skip
+
+    @classmethod
+    def track(
+        cls,
+        plan: PlanResult | Trajectory,
+        *,
+        into_current: bool = True,
+        current_threshold: float = DEFAULT_CURRENT_THRESHOLD,
+    ) -> Reference:
+        """Track a plan (a :class:`~uv_casadi.ocp.PlanResult` or its trajectory), then hold its end.
+
+        The plan's end pose is held at rest after its last time.
+        """
+        traj = plan.trajectory if isinstance(plan, PlanResult) else plan
+        check_instance("plan", traj, Trajectory, "a PlanResult or a Trajectory")
+        if len(traj.t) < 2:
+            raise InputError("plan", "must hold states and a thrust profile (a plan's result)")
+        states = np.array(traj.state, dtype=float)
+        states[:, 3:6] = np.unwrap(states[:, 3:6], axis=0)
+        thrusts = np.array(traj.thrust, dtype=float)[: len(traj.t) - 1]
+        times = np.asarray(traj.t, dtype=float) - float(traj.t[0])
+        threshold = check_number("current_threshold", current_threshold, unit="m/s",
+                                 non_negative=True)  # fmt: skip
+        return cls(times, states, thrusts, bool(into_current), threshold)
+
+    @property
+    def end_time(self) -> float:
+        """When the plan ends and the hold begins (s)."""
+        return float(self.times[-1])
+
+    @property
+    def end_pose(self) -> np.ndarray:
+        """The pose held after the plan (m, rad), shape (6,)."""
+        return self.states[-1, :6].copy()
+
+    def held_pose(self, current: np.ndarray | None = None) -> np.ndarray:
+        """The pose held past the plan, its heading into ``current`` where that is strong enough."""
+        pose = self.end_pose
+        if self.into_current and current is not None:
+            c = np.asarray(current, dtype=float)
+            if np.hypot(c[0], c[1]) > self.current_threshold:
+                pose[5] = unwrap_near(heading_into_current(c), pose[5])
+                pose[3:5] = 0.0
+        return pose
+
+    def sample(
+        self, times: np.ndarray, current: np.ndarray | None = None, yaw_now: float | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """States at ``times`` (m + 1,) and thrusts over the m intervals between them.
+
+        ``current`` (NED, m/s) sets the held heading (``into_current``);
+        ``yaw_now`` (rad), the vehicle's heading at ``times[0]``, makes the
+        held heading turn from it at ``turn_rate``.
+
+        Returns
+        -------
+        states : numpy.ndarray, shape (m + 1, 12)
+        thrusts : numpy.ndarray, shape (m, n_thrusters)
+        """
+        times = np.asarray(times, dtype=float)
+        n_thr = self.thrusts.shape[1]
+        held = np.concatenate([self.held_pose(current), np.zeros(6)])
+        out = np.empty((times.size, 12))
+        after = times >= self.end_time
+        out[after] = held
+        if np.any(after) and yaw_now is not None:
+            # turn toward the held heading at turn_rate: from the heading now when
+            # the hold has begun, else from the plan's last heading at its end
+            if self.end_time > times[0]:
+                base, since = float(self.states[-1, 5]), self.end_time
+            else:
+                base, since = float(yaw_now), float(times[0])
+            turn = float(unwrap_near(held[5], base)) - base
+            reach = self.turn_rate * (times[after] - since)
+            out[after, 5] = base + np.sign(turn) * np.minimum(abs(turn), reach)
+        inside = ~after
+        if np.any(inside):
+            for j in range(12):
+                out[inside, j] = np.interp(times[inside], self.times, self.states[:, j])
+        thrusts = np.zeros((times.size - 1, n_thr))
+        if self.thrusts.shape[0]:
+            idx = np.searchsorted(self.times, times[:-1], side="right") - 1
+            ok = (idx >= 0) & (idx < self.thrusts.shape[0]) & ~after[:-1]
+            thrusts[ok] = self.thrusts[idx[ok]]
+        return out, thrusts

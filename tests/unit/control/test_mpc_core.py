@@ -1,0 +1,185 @@
+"""NMPC's pieces against independent computations: condensing, the QP step, the reference."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from uv_casadi import build_model
+from uv_casadi.control import (
+    MpcOptions,
+    NonlinearMPC,
+    Reference,
+    attitude_error,
+    heading_into_current,
+    unwrap_near,
+)
+from uv_casadi.errors import InputError
+from uv_casadi.model.vehicle import VehicleModel
+
+
+@pytest.fixture(scope="module")
+def model() -> VehicleModel:
+    return build_model(terms="full")
+
+
+@pytest.fixture(scope="module")
+def mpc(model: VehicleModel) -> NonlinearMPC:
+    return NonlinearMPC(model, Reference.hold([1.0, 0.5, 0.2, 0.0, 0.0, 0.3]), intervals=12)
+
+
+def test_condensing_equals_the_dense_products(mpc: NonlinearMPC) -> None:
+    """The backward recursions give G'QG + R + S D'D, G'Q y and G'Q Phi of the stacked matrices."""
+    rng = np.random.default_rng(0)
+    N, m = mpc.options.intervals, mpc.n_thrusters
+    X = 0.1 * rng.standard_normal((N + 1, 12))
+    U = rng.standard_normal((N, m))
+    ref_X, ref_U = np.zeros((N + 1, 12)), np.zeros((N, m))
+    numbers = np.array(mpc.euler.numbers)
+    cond = mpc._condense(X, U, ref_X, ref_U, numbers)
+    lin = cond["lin"]
+    G = lin["Gam"][1:].reshape(12 * N, m * N)
+    P = lin["Phi"][1:].reshape(12 * N, 12)
+    y0 = (X[1:] + lin["c"][1:] - ref_X[1:]).ravel()
+    QG = mpc._qbar[:, None] * G
+    H = G.T @ QG + mpc._r * np.eye(m * N) + mpc._s * mpc._DtD
+    g0 = QG.T @ y0 + mpc._r * U.ravel() + mpc._s * (mpc._D.T @ (mpc._D @ U.ravel()))
+    assert np.allclose(cond["H"], H, rtol=1e-12, atol=1e-9 * np.abs(H).max())
+    assert np.allclose(cond["g0"], g0, rtol=1e-12, atol=1e-9 * np.abs(g0).max())
+    assert np.allclose(cond["Gx"], QG.T @ P, rtol=1e-12, atol=1e-9 * np.abs(cond["Gx"]).max())
+
+
+def test_sensitivities_match_finite_differences(mpc: NonlinearMPC) -> None:
+    """Gamma's block (k, j) is d x_k / d u_j of the shooting map, by central differences."""
+    N, m = mpc.options.intervals, mpc.n_thrusters
+    X0 = np.zeros((N + 1, 12))
+    U = np.tile([2.0, 2.0, 2.2, 2.2], (N, 1))
+    numbers = np.array(mpc.euler.numbers)
+    # a consistent trajectory: the states the thrusts give
+    h = mpc.options.interval
+
+    def rollout(Uu: np.ndarray) -> np.ndarray:
+        Y = X0.copy()
+        for k in range(N):
+            nxt, _, _ = mpc._kernel(np.repeat(Y[k : k + 1], N, axis=0), Uu, h, numbers)
+            Y[k + 1] = nxt[k]
+        return Y
+
+    X = rollout(U)
+    lin = mpc._linearise(X, U, numbers)
+    assert lin["gap"] < 1e-12
+
+    j, i, eps = 2, 1, 1e-5
+    Up, Um = U.copy(), U.copy()
+    Up[j, i] += eps
+    Um[j, i] -= eps
+    fd = (rollout(Up) - rollout(Um)) / (2 * eps)
+    assert np.allclose(lin["Gam"][:, :, j * m + i], fd, rtol=1e-4, atol=1e-7)
+
+
+def test_unconstrained_step_equals_the_qp_solver(mpc: NonlinearMPC) -> None:
+    """Where no bound is active, the Cholesky step is qpOASES's solution."""
+    N, m = mpc.options.intervals, mpc.n_thrusters
+    numbers = np.array(mpc.euler.numbers)
+    ref_X, ref_U = mpc.reference.sample(mpc.options.interval * np.arange(N + 1))
+    X, U = np.zeros((N + 1, 12)), np.zeros((N, m))
+    cond = mpc._condense(X, U, ref_X, ref_U, numbers)
+    e0 = np.zeros(12)
+    fast, ok = mpc._qp_step(cond, U, e0)
+    assert ok and np.all(np.abs(fast) < 40)
+    slow = mpc._qp(h=cond["H"], g=cond["g0"], a=cond["A"], lba=cond["lba"], uba=cond["uba"],
+                   lbx=-40 - U.ravel(), ubx=40 - U.ravel())  # fmt: skip
+    assert np.allclose(fast, np.asarray(slow["x"]).ravel(), atol=1e-6)
+
+
+def test_active_bounds_go_to_the_qp_and_hold(model: VehicleModel) -> None:
+    """A far target saturates the thrusts: every one stays within the controller's bounds."""
+    ctl = NonlinearMPC(model, Reference.hold([10.0, 0, 0, 0, 0, 0]), intervals=10,
+                       thrust_min=-5.0, thrust_max=5.0)  # fmt: skip
+    step = ctl.control(0.0, np.zeros(12), np.zeros(3))
+    assert step.status == "ok"
+    assert np.all(step.thrusts <= 5.0 + 1e-9) and np.all(step.thrusts >= -5.0 - 1e-9)
+    assert np.isclose(step.thrust.max(), 5.0, atol=1e-6)  # pushing as hard as allowed
+
+
+def test_a_converged_solution_needs_no_step(model: VehicleModel) -> None:
+    """SQP from its own solution at the same time and state: (nearly) no change.
+
+    Gauss-Newton converges linearly where the residuals are not zero, so a step or two
+    below the tolerance may follow."""
+    ctl = NonlinearMPC(model, Reference.hold([1.0, 0, 0, 0, 0, 0]), intervals=10, method="sqp")
+    first = ctl.control(0.0, np.zeros(12), np.zeros(3))
+    assert first.status == "ok"
+    X, U = ctl.solution  # type: ignore[misc]
+    ctl._t = 0.0  # the same grid again: the shift is the identity
+    ctl._u_prev = np.zeros(4)  # and the same thrust before it
+    again = ctl.control(0.0, X[0], np.zeros(3))
+    assert again.status == "ok" and again.iterations <= 3
+    assert np.allclose(again.thrusts, U, atol=5e-3)
+
+
+def test_deadline_flags_and_applies_the_shifted_solution(model: VehicleModel) -> None:
+    """A budget no step can meet: every step is flagged, the loop goes on, thrusts in bounds."""
+    ctl = NonlinearMPC(model, Reference.hold([1.0, 0, 0, 0, 0, 0]), intervals=10,
+                       deadline=1e-9)  # fmt: skip
+    for k in range(3):
+        step = ctl.control(0.1 * k, np.zeros(12), np.zeros(3))
+        assert step.status == "deadline" and step.flagged
+        assert np.all(np.abs(step.thrust) <= 40.0)
+    assert ctl.n_flagged == 3
+
+
+def test_reference_tracks_then_holds_and_faces_the_current() -> None:
+    times = np.array([0.0, 1.0, 2.0])
+    states = np.zeros((3, 12))
+    states[:, 0] = [0.0, 1.0, 2.0]
+    states[:, 5] = [3.0, 3.1, 3.2]
+    ref = Reference(times, states, np.array([[1.0] * 4, [2.0] * 4]))
+    X, U = ref.sample(np.array([0.5, 1.5, 2.5, 3.5]))
+    assert np.allclose(X[:, 0], [0.5, 1.5, 2.0, 2.0])
+    assert np.allclose(U[:, 0], [1.0, 2.0, 0.0])
+    assert np.all(X[2:, 6:] == 0)
+    # a strong current: the held heading faces it, the turn toward it limited in rate
+    c = np.array([0.0, -0.3, 0.0])  # water flowing west: face east
+    assert np.isclose(heading_into_current(c), np.pi / 2)
+    X, _ = ref.sample(np.array([3.0, 4.0, 10.0]), c, yaw_now=3.2)
+    goal = unwrap_near(np.pi / 2, 3.2)
+    assert np.isclose(X[0, 5], 3.2)
+    assert np.isclose(X[1, 5], 3.2 + np.sign(goal - 3.2) * ref.turn_rate)
+    assert np.isclose(X[2, 5], goal)
+    # a weak one: the plan's heading
+    assert np.isclose(ref.held_pose(np.array([0.01, 0, 0]))[5], 3.2)
+
+
+def test_attitude_error_is_the_rotation_angle() -> None:
+    assert np.isclose(attitude_error([0, 0, 0.3], [0, 0, -0.2])[0], 0.5)
+    assert np.isclose(attitude_error([0, 0, np.pi - 0.1], [0, 0, -np.pi + 0.1])[0], 0.2)
+    # a roll and a pitch of a: sqrt-composed, symmetric
+    a = attitude_error([0.1, 0.2, 0.3], [0.0, 0.0, 0.0])[0]
+    b = attitude_error([0.0, 0.0, 0.0], [0.1, 0.2, 0.3])[0]
+    assert np.isclose(a, b) and 0.3 < a < 0.6
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "argument"),
+    [
+        ({"horizon": -1.0}, "horizon"),
+        ({"intervals": 1}, "intervals"),
+        ({"method": "newton"}, "method"),
+        ({"weights": {"speed": 1.0}}, "weights"),
+        ({"depth_window": (2.0, 1.0)}, "depth_window"),
+        ({"obstacles": [(1, 2, 3)]}, "obstacles[0]"),
+        ({"deadline": 0.0}, "deadline"),
+    ],
+)
+def test_bad_options_name_the_argument(kwargs: dict[str, Any], argument: str) -> None:
+    with pytest.raises(InputError) as err:
+        MpcOptions(**kwargs)
+    assert err.value.argument == argument
+
+
+def test_a_model_without_current_is_refused() -> None:
+    with pytest.raises(InputError, match="current"):
+        NonlinearMPC(build_model(terms="restoring"), Reference.hold([0, 0, 0, 0, 0, 0]))
