@@ -24,8 +24,10 @@ import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from queue import Empty
+from typing import Any
 
-CELL_TIMEOUT = 240  # s, for one cell
+CELL_TIMEOUT = 120  # s, for one cell (the longest takes seconds)
 STAMP = "uv_casadi_docs"
 
 
@@ -88,11 +90,39 @@ def execute_notebooks(
 
 def _execute(source: Path, copy: Path) -> None:
     import nbformat
+    from jupyter_core.utils import ensure_async
     from nbclient import NotebookClient
+
+    class Client(NotebookClient):  # type: ignore[misc]
+        """Reads the shell and IOPub channels in slices of a second.
+
+        A cell with widgets sends several messages at once, and a wait for the
+        next one can then miss it until the cell's timeout (jupyter/nbclient
+        issue 312); a wait that starts again each second sees it.
+        """
+
+        async def async_start_new_kernel_client(self) -> object:
+            kc = await super().async_start_new_kernel_client()
+            for channel in (kc.shell_channel, kc.iopub_channel):
+                channel.get_msg = _sliced(channel.get_msg)
+            return kc
+
+    def _sliced(read: Any) -> Any:
+        async def get_msg(timeout: float | None = None) -> object:
+            deadline = None if timeout is None else time.monotonic() + timeout
+            while True:
+                left = 1.0 if deadline is None else deadline - time.monotonic()
+                try:
+                    return await ensure_async(read(timeout=max(0.0, min(1.0, left))))
+                except Empty:
+                    if deadline is not None and time.monotonic() >= deadline:
+                        raise
+
+        return get_msg
 
     nb = nbformat.read(source, as_version=4)
     with tempfile.TemporaryDirectory() as cwd:
-        client = NotebookClient(
+        client = Client(
             nb,
             timeout=CELL_TIMEOUT,
             kernel_name="python3",
