@@ -59,6 +59,7 @@ FLAGS = {
     "time_constant": "--thrust-lag",
     "current": "--current",
     "sensors": "--sensors",
+    "t_from": "--hold-from",
 }
 """The library's keywords -> their flags."""
 
@@ -78,6 +79,9 @@ def add_flags(cmd: Any) -> None:
     cmd.value("--plan-time", type=float, default=20.0,
               help="duration of the plan to the target that the controller tracks (s), "
                    "default 20")  # fmt: skip
+    cmd.value("--hold-from", type=float,
+              help="the hold errors reported are the largest from this time (s); default "
+                   "the last 10 s of the run")  # fmt: skip
     cmd.value("--method", default="rti",
               help="rti (one SQP iteration per step, default), sqp (iterate to convergence) "
                    "or lqr (time-varying LQR along the plan: the baseline)")  # fmt: skip
@@ -202,7 +206,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         controller, plant, sensors=args.sensors, t_final=args.t_final, period=args.period,
         seed=args.seed, progress=_progress(args.quiet),
     )  # fmt: skip
-    hold_from = max(args.t_final - 10.0, 0.0)
+    hold_from = max(args.t_final - 10.0, 0.0) if args.hold_from is None else args.hold_from
     pos, att = result.hold_error(hold_from)
     stats = result.solve_time_stats()
     summary = {

@@ -23,7 +23,7 @@ constant; each iteration linearises the shooting map at the current
 iterate (one call of a compiled C function for all intervals: the next
 states and the exact Jacobians ``A_k``, ``B_k``), condenses the states out
 (``dx = Phi e_0 + Gamma du + c``) and solves the dense QP in the thrusts
-with a CasADi QP solver (qpOASES by default).
+with a CasADi QP solver (DAQP by default).
 
 * ``method="rti"``: the real-time iteration (Diehl's RTI, as in acados):
   one SQP iteration per control step, split into a **preparation** phase
@@ -74,7 +74,7 @@ weighted), velocity (s^2/m^2), angular rate (s^2/rad^2), thrust (1/N^2)
 and thrust change per interval (1/N^2)."""
 
 METHODS = ("rti", "sqp")
-QP_SOLVERS = ("qpoases", "daqp")
+QP_SOLVERS = ("daqp", "qpoases")
 STATUS_OK = "ok"
 
 
@@ -127,7 +127,9 @@ class MpcOptions:
         Overrides of :data:`DEFAULT_WEIGHTS` by key.
     terminal_factor : float
         The last stage's state weight is ``terminal_factor`` times Q.
-    qp_solver : {"qpoases", "daqp"}
+    qp_solver : {"daqp", "qpoases"}
+        The dense QP solver used when a bound binds (daqp, the default, prints nothing).
+        qpOASES prints its licence banner on stdout on first use.
     compiled : bool or None
         Compile the linearisation to C (``None``: unless ``UV_CASADI_NO_COMPILE``).
     current_filter : float
@@ -151,7 +153,7 @@ class MpcOptions:
     clearance: float = 0.2
     weights: Any = field(default_factory=dict)
     terminal_factor: float = 10.0
-    qp_solver: str = "qpoases"
+    qp_solver: str = "daqp"
     compiled: bool | None = None
     current_filter: float = 5.0
 

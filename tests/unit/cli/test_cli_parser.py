@@ -16,20 +16,21 @@ REQUIRED = {
     "plan": ["--target", "1,0,0,0,0,0"],
     "sweep": ["study.toml", "--out", "results.parquet"],
     "identify": ["--data", "run.csv", "--estimate", "hydrodynamics.cd_axial"],
+    "mpc": ["--target", "1,0,0,0,0,0"],
 }
 
 
 def _required(command: str, option: str) -> list[str]:
     if command == "simulate" and option in ("--thrust", "--thrust-file"):
         return []  # one of the two, and this is it
-    if command == "plan" and option == "--target":
+    if command in ("plan", "mpc") and option == "--target":
         return []
     return REQUIRED.get(command, [])
 
 
 def test_every_command_has_its_value_flags() -> None:
     assert set(COMMAND_LINE.commands) == {
-        "simulate", "cases", "linearize", "plan", "params", "sweep", "identify",
+        "simulate", "cases", "linearize", "plan", "params", "sweep", "identify", "mpc",
     }  # fmt: skip
     assert {"--thrust", "--x0", "--dt", "--current"} <= COMMAND_LINE.commands[
         "simulate"
@@ -51,7 +52,8 @@ def test_negative_values_as_typed(command: str) -> None:
                     args = COMMAND_LINE.parse([command, *_required(command, option), *argv])
                 except UsageError as exc:  # only a conversion may fail: -5,0,0 is no number
                     assert "invalid" in str(exc) and option in str(exc), exc
-                    assert "," in typed or option in ("--intervals", "--substeps"), exc
+                    integers = ("--intervals", "--substeps", "--max-iterations", "--seed")
+                    assert "," in typed or option in integers, exc
                     continue
                 value = getattr(args, dest)
                 value = value[-1] if isinstance(value, list) else value

@@ -80,7 +80,7 @@ def test_sensitivities_match_finite_differences(mpc: NonlinearMPC) -> None:
 
 
 def test_unconstrained_step_equals_the_qp_solver(mpc: NonlinearMPC) -> None:
-    """Where no bound is active, the Cholesky step is qpOASES's solution."""
+    """Where no bound is active, the Cholesky step is the QP solver's solution."""
     N, m = mpc.options.intervals, mpc.n_thrusters
     numbers = np.array(mpc.euler.numbers)
     ref_X, ref_U = mpc.reference.sample(mpc.options.interval * np.arange(N + 1))

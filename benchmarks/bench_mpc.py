@@ -1,0 +1,241 @@
+"""NMPC in closed loop: speed per control step against a plain Opti controller, and a Monte Carlo.
+
+**Speed.** The ``full`` model, 40 intervals over 8 s, 2 RK4 sub-steps per
+interval, control period 0.1 s, tracking the plan to (10, 5, 2) m, yaw 45
+deg, on a plant unlike the model (``draw_plant`` seed 1), perfect sensors:
+
+* this package's :class:`uv_casadi.control.NonlinearMPC`, real-time
+  iteration (``rti``) and full re-solves (``sqp``, at most 10 iterations);
+* the same controller written plainly with CasADi ``Opti`` and IPOPT
+  (``expand``, the same quadratic tracking objective and weights, |f| <= 40
+  N, warm-started from the shifted previous solution), as a user would.
+
+Per step: the first step, the median and the 99th percentile of the
+controller's wall time, and the ratio of the plain controller's median to
+each; and the closed loop's speed against real time (simulated seconds per
+wall second, plant and estimator included).
+
+**Monte Carlo.** ``--runs`` random plants (drag, added mass, lift, CB height
++-20 %, gains +-5 %, 0.1 s lag) in a horizontal current of up to 0.3 m/s from
+a uniform direction, unknown to the controller (seeded: run ``i`` draws
+with seed ``i``); each 40 s, errors over 30-40 s against the pose the
+controller holds (the target, its heading turned into the current it
+estimates when that exceeds 0.1 m/s).  A run succeeds within 0.05 m and 1
+deg with perfect sensors (0.2 m and 3 deg with ``--sensors default``).
+
+Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_mpc.py`` (``--quick``:
+fewer steps of the plain controller and 10 Monte Carlo runs; ``--runs N``).
+One BLAS thread: the controller's matrices are small, and a second thread
+only contends with the plant on a 2-core machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import platform
+import subprocess
+import time
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from uv_casadi import build_model
+from uv_casadi.control import (
+    DEFAULT_WEIGHTS,
+    Mismatch,
+    NonlinearMPC,
+    Reference,
+    closed_loop,
+    draw_plant,
+)
+from uv_casadi.ocp import Planner
+
+TARGET = np.array([10.0, 5.0, 2.0, 0.0, 0.0, math.radians(45.0)])
+CALM = (0.0,) * 6
+
+
+class PlainOptiMPC:
+    """The tracking NMPC written plainly: Opti, RK4 by hand, IPOPT, warm start by shifting."""
+
+    def __init__(self, model: Any, reference: Reference, N: int = 40, horizon: float = 8.0,
+                 substeps: int = 2) -> None:  # fmt: skip
+        euler = model.with_kinematics("euler")
+        f = euler.dynamics
+        self.reference, self.N, self.h = reference, N, horizon / N
+        opti = ca.Opti()
+        X = opti.variable(12, N + 1)
+        U = opti.variable(4, N)
+        x0 = opti.parameter(12)
+        R = opti.parameter(12, N + 1)
+        u_prev = opti.parameter(4)
+        q = np.concatenate([DEFAULT_WEIGHTS[k] for k in ("position", "attitude", "velocity",
+                                                        "rate")])  # fmt: skip
+        r, s = DEFAULT_WEIGHTS["thrust"][0], DEFAULT_WEIGHTS["thrust_rate"][0]
+        cost: Any = 0
+        opti.subject_to(X[:, 0] == x0)
+        dt = self.h / substeps
+        for k in range(N):
+            xk = X[:, k]
+            for _ in range(substeps):
+                k1 = f(xk, U[:, k])
+                k2 = f(xk + dt / 2 * k1, U[:, k])
+                k3 = f(xk + dt / 2 * k2, U[:, k])
+                k4 = f(xk + dt * k3, U[:, k])
+                xk = xk + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            opti.subject_to(X[:, k + 1] == xk)
+            e = X[:, k + 1] - R[:, k + 1]
+            w = q * (10.0 if k == N - 1 else 1.0)
+            cost += ca.sumsqr(ca.sqrt(w) * e) + r * ca.sumsqr(U[:, k])
+            du = U[:, k] - (u_prev if k == 0 else U[:, k - 1])
+            cost += s * ca.sumsqr(du)
+        opti.minimize(cost)
+        opti.subject_to(opti.bounded(-40, ca.vec(U), 40))
+        opti.solver("ipopt", {"expand": True, "print_time": False},
+                    {"print_level": 0, "sb": "yes"})  # fmt: skip
+        self.opti, self.X, self.U, self.x0, self.R, self.u_prev = opti, X, U, x0, R, u_prev
+        self.sol: Any = None
+        self.thrust_min, self.thrust_max = -40 * np.ones(4), 40 * np.ones(4)
+        self.last = np.zeros(4)
+
+    def reset(self, thrust0: Any = None) -> None:
+        self.sol, self.last = None, np.zeros(4)
+
+    def control(self, t: float, x_hat: np.ndarray, current: Any = None) -> Any:
+        wall0 = time.perf_counter()
+        grid = t + self.h * np.arange(self.N + 1)
+        ref, _ = self.reference.sample(grid)
+        ref[:, 5] += 2 * np.pi * np.round((x_hat[5] - ref[0, 5]) / (2 * np.pi))
+        opti = self.opti
+        opti.set_value(self.x0, x_hat)
+        opti.set_value(self.R, ref.T)
+        opti.set_value(self.u_prev, self.last)
+        if self.sol is not None:  # warm start: the previous solution shifted by one interval
+            Xp, Up = self.sol.value(self.X), self.sol.value(self.U)
+            opti.set_initial(self.X, np.hstack([Xp[:, 1:], Xp[:, -1:]]))
+            opti.set_initial(self.U, np.hstack([Up[:, 1:], Up[:, -1:]]))
+        else:
+            opti.set_initial(self.X, np.tile(x_hat[:, None], (1, self.N + 1)))
+        try:
+            self.sol = opti.solve()
+            u = np.clip(self.sol.value(self.U)[:, 0], -40, 40)
+        except RuntimeError:
+            u = self.last
+        self.last = u
+        return time.perf_counter() - wall0, u
+
+
+def time_plain(model: Any, plan: Any, steps: int) -> dict[str, float]:
+    """The plain controller on the same closed loop, for ``steps`` control steps."""
+    from uv_casadi.closedloop import ExtendedKalmanFilter, run_closed_loop
+
+    ctl = PlainOptiMPC(model, Reference.track(plan))
+    plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
+    ekf = ExtendedKalmanFilter(model)
+    times: list[float] = []
+
+    def law(t: float, est: np.ndarray) -> np.ndarray:
+        wall, u = ctl.control(t, ekf.estimate)
+        times.append(wall)
+        return u
+
+    wall0 = time.perf_counter()
+    run_closed_loop(plant, "perfect", ekf, law, steps * 0.1, period=0.1, seed=1)
+    wall = time.perf_counter() - wall0
+    st = np.array(times)
+    return {"first": st[0], "median": float(np.median(st[1:])),
+            "p99": float(np.percentile(st[1:], 99)), "realtime": steps * 0.1 / wall}  # fmt: skip
+
+
+def time_package(model: Any, plan: Any, method: str, t_final: float) -> dict[str, float]:
+    mpc = NonlinearMPC(model, Reference.track(plan), method=method)
+    plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
+    wall0 = time.perf_counter()
+    res = closed_loop(mpc, plant, sensors="perfect", t_final=t_final, seed=1)
+    wall = time.perf_counter() - wall0
+    st = res.solve_time
+    return {"first": st[0], "median": float(np.median(st[1:])),
+            "p99": float(np.percentile(st[1:], 99)), "realtime": t_final / wall,
+            "feedback": float(np.median(res.feedback_time[1:])),
+            "flagged": res.n_flagged}  # fmt: skip
+
+
+def monte_carlo(model: Any, plan: Any, runs: int, sensors: str) -> None:
+    tol = (0.05, 1.0) if sensors == "perfect" else (0.2, 3.0)
+    rows = []
+    wall0 = time.perf_counter()
+    for i in range(runs):
+        plant, drawn = draw_plant(model.params, i, Mismatch(current_speed=0.3), disturbance=CALM)
+        mpc = NonlinearMPC(model, Reference.track(plan))
+        res = closed_loop(mpc, plant, sensors=sensors, t_final=40.0, seed=i)
+        pos, att = res.hold_error(30.0)
+        speed = float(np.hypot(*drawn["current"][:2]))
+        rows.append((i, speed, pos, math.degrees(att), res.n_flagged))
+        deg = math.degrees(att)
+        print(f"  run {i:3d}: current {speed:.2f} m/s, hold {pos:.3f} m {deg:.2f} deg, "
+              f"flagged {res.n_flagged}", flush=True)  # fmt: skip
+    arr = np.array(rows)
+    ok = (arr[:, 2] <= tol[0]) & (arr[:, 3] <= tol[1])
+    ok_pos = arr[:, 2] <= tol[0]
+    print(f"\nMonte Carlo, {runs} plants, sensors {sensors}, {time.perf_counter() - wall0:.0f} s:")
+    share = 100 * ok.mean()
+    print(f"  success (<= {tol[0]} m and {tol[1]} deg): {ok.sum()}/{runs} ({share:.0f} %)")
+    print(f"  position alone within {tol[0]} m: {ok_pos.sum()}/{runs}")
+    print(
+        f"  worst position {arr[:, 2].max():.3f} m (run {int(arr[arr[:, 2].argmax(), 0])}), "
+        f"worst attitude {arr[:, 3].max():.2f} deg (run {int(arr[arr[:, 3].argmax(), 0])})"
+    )
+    for lo, hi in ((0.0, 0.1), (0.1, 0.3)):
+        sel = (arr[:, 1] >= lo) & (arr[:, 1] < hi + 1e-12)
+        if sel.any():
+            print(
+                f"  current {lo:.1f}-{hi:.1f} m/s: {ok[sel].sum()}/{sel.sum()} succeed, "
+                f"median {np.median(arr[sel, 2]):.3f} m {np.median(arr[sel, 3]):.2f} deg"
+            )
+    print(f"  flagged steps in all: {int(arr[:, 4].sum())}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--runs", type=int, default=None)
+    ap.add_argument("--sensors", default="perfect")
+    ap.add_argument("--skip-speed", action="store_true")
+    args = ap.parse_args()
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                            text=True).stdout.strip()  # fmt: skip
+    print(
+        f"{time.strftime('%Y-%m-%d')}, commit {commit}, {platform.processor() or 'cpu'}, "
+        f"casadi {getattr(ca, '__version__', '?')}"
+    )
+    model = build_model(terms="full")
+    plan = Planner(model, intervals=100, t_final=20.0).solve(TARGET)
+    if not args.skip_speed:
+        steps = 20 if args.quick else 60
+        rows = {"rti": time_package(model, plan, "rti", 40.0),
+                "sqp": time_package(model, plan, "sqp", 40.0),
+                "plain Opti + IPOPT": time_plain(model, plan, steps)}  # fmt: skip
+        base = rows["plain Opti + IPOPT"]["median"]
+        print(
+            "\n| controller | first step (ms) | median (ms) | p99 (ms) | plain / this "
+            "(median) | closed loop vs real time |"
+        )
+        print("|---|---|---|---|---|---|")
+        for name, r in rows.items():
+            print(
+                f"| {name} | {1e3 * r['first']:.1f} | {1e3 * r['median']:.2f} | "
+                f"{1e3 * r['p99']:.2f} | {base / r['median']:.0f}x | {r['realtime']:.1f}x |"
+            )
+        print(
+            f"\nRTI feedback phase (state in, thrust out): median "
+            f"{1e3 * rows['rti']['feedback']:.3f} ms; flagged steps: rti "
+            f"{rows['rti']['flagged']}, sqp {rows['sqp']['flagged']}"
+        )
+    runs = args.runs if args.runs is not None else (10 if args.quick else 100)
+    if runs:
+        monte_carlo(model, plan, runs, args.sensors)
+
+
+if __name__ == "__main__":
+    main()

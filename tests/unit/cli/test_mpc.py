@@ -1,0 +1,62 @@
+"""``uv-casadi mpc``: the closed loop from the command line."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from .cli_run import HEADER, assert_bad_input, run
+
+SHORT = ["--target", "1,0.5,0,0,0,10", "--t-final", "6", "--plan-time", "4", "--horizon", "3",
+         "--intervals", "15", "--sensors", "perfect", "--quiet", "--hold-from", "5"]  # fmt: skip
+
+
+@pytest.mark.slow
+def test_mpc_writes_the_csv_sidecar_figure_and_json(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    out, fig = tmp_path / "run.csv", tmp_path / "run.png"
+    ran = run(capsys, "mpc", *SHORT, "--current", "0.05,0,0", "--thrust-gain", "1.02,1,1,1",
+              "--out", str(out), "--plot", str(fig), "--json")  # fmt: skip
+    assert ran.code == 0, ran.err
+    report = ran.json()
+    assert report["status"] == "ok" and report["steps"] == 60
+    assert report["hold_position_error_m"] < 0.1
+    assert report["solve_time_p99_s"] >= report["solve_time_median_s"] > 0
+    assert report["max_abs_thrust_n"] <= 40.0
+    with open(out, newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert ",".join(rows[0]).startswith(HEADER)  # the true state and the thrust first
+    for name in ("est_x", "actual_f1", "held_psi", "solve_time", "iterations", "flagged"):
+        assert name in rows[0]
+    data = np.array(rows[1:], dtype=float)
+    assert data.shape[0] == 61
+    # the plant's gain: the first thruster delivers 2 % more than commanded
+    col = rows[0].index
+    assert np.allclose(data[:-1, col("actual_f1")], 1.02 * data[:-1, col("f1")])
+    assert np.isclose(data[-1, col("x")], 1.0, atol=0.1)
+    sidecar = json.loads(Path(f"{out}.json").read_text())
+    assert sidecar["controller"]["controller"] == "nmpc"
+    assert sidecar["plant"]["current"]["velocity"] == [0.05, 0.0, 0.0]
+    assert fig.stat().st_size > 10_000 and Path(f"{fig}.json").exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "flag"),
+    [
+        (["--target", "1,2"], "--target"),
+        (["--target", "1,0,0,0,0,0", "--method", "newton"], "--method"),
+        (["--target", "1,0,0,0,0,0", "--current", "1,2"], "--current"),
+        (["--target", "1,0,0,0,0,0", "--thrust-gain", "1,1"], "--thrust-gain"),
+        (["--target", "1,0,0,0,0,0", "--horizon", "-1"], "--horizon"),
+        (["--target", "1,0,0,0,0,0", "--out", "/proc/x.csv"], "--out"),
+    ],
+)
+def test_bad_input_exits_2_naming_the_flag(
+    capsys: pytest.CaptureFixture[str], argv: list[str], flag: str
+) -> None:
+    assert_bad_input(run(capsys, "mpc", *argv), flag)
