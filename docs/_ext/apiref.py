@@ -71,9 +71,15 @@ def is_data(obj: Any) -> bool:
 
 @functools.cache
 def homes() -> dict[int, str]:
-    """id of every public class or function -> its documented full name."""
+    """id of every public class or function -> its documented full name.
+
+    The first module of the flow of data that exports a name documents it;
+    an exception or warning of ``uv_casadi.errors`` is documented there.
+    """
     home: dict[int, str] = {}
-    for module in public_modules():
+    # the exceptions and warnings at uv_casadi.errors, wherever else they are exported
+    errors_first = sorted(public_modules(), key=lambda m: m.__name__ != "uv_casadi.errors")
+    for module in errors_first:
         for name in getattr(module, "__all__", []):
             obj = getattr(module, name)
             if not is_data(obj):

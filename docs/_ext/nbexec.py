@@ -5,9 +5,10 @@ process (its own Jupyter kernel), two at a time, and writes the executed copy
 to ``folder``.  A copy whose source has not changed since it was executed is
 kept (its ``uv_casadi_docs.source_sha256`` metadata says which source it
 ran), so a rebuild executes only the notebooks that changed.  A notebook
-whose process fails or does not finish within ``wall_timeout`` seconds is
+whose process dies or does not finish within ``wall_timeout`` seconds is
 tried once more (Jupyter's messaging can lose a reply on a loaded machine,
-and then waits for ever); a second failure raises, and fails the build.
+and then waits for ever); a second failure raises, and fails the build, as
+does a cell that raises, at once.
 
 ``python nbexec.py SOURCE TARGET`` executes one notebook (what each process runs).
 """
@@ -17,6 +18,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -27,8 +29,10 @@ from pathlib import Path
 from queue import Empty
 from typing import Any
 
+CELL_RAISED = 3  # exit code of a run whose notebook raised (not retried)
 CELL_TIMEOUT = 120  # s, for one cell (the longest takes seconds)
 STAMP = "uv_casadi_docs"
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
 
 
 def _sha256(path: Path) -> str:
@@ -59,7 +63,9 @@ def _run_one(source: Path, copy: Path, wall_timeout: float, tries: int) -> str:
             output, _ = proc.communicate(timeout=wall_timeout)
             if proc.returncode == 0:
                 return f"{source.name}: executed in {time.monotonic() - start:.1f} s"
-            reason = "\n".join(output.strip().splitlines()[-20:])
+            reason = "\n".join(_ANSI.sub("", output).strip().splitlines()[-20:])
+            if proc.returncode == CELL_RAISED:  # the notebook's own error: no second try
+                raise RuntimeError(f"notebook {source.name}: a cell raised:\n{reason}")
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.communicate()
@@ -92,6 +98,7 @@ def _execute(source: Path, copy: Path) -> None:
     import nbformat
     from jupyter_core.utils import ensure_async
     from nbclient import NotebookClient
+    from nbclient.exceptions import CellExecutionError
 
     class Client(NotebookClient):  # type: ignore[misc]
         """Reads the shell and IOPub channels in slices of a second.
@@ -128,7 +135,11 @@ def _execute(source: Path, copy: Path) -> None:
             kernel_name="python3",
             resources={"metadata": {"path": cwd}},
         )
-        client.execute()
+        try:
+            client.execute()
+        except CellExecutionError as exc:
+            print(exc, file=sys.stderr)
+            sys.exit(CELL_RAISED)
     nb.metadata[STAMP] = {"source_sha256": _sha256(source)}
     tmp = copy.with_name(copy.name + ".tmp")
     nbformat.write(nb, tmp)

@@ -10,6 +10,7 @@ and that nothing sends the reader to a file outside the repository.
 from __future__ import annotations
 
 import importlib.util
+import json
 import math
 import re
 from pathlib import Path
@@ -161,11 +162,7 @@ def test_analysis_page_numbers(full_model: VehicleModel) -> None:
 
 
 def load_apiref() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("apiref", DOCS / "_ext" / "apiref.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_ext("apiref")
 
 
 def test_api_reference_documents_each_public_name_once() -> None:
@@ -213,3 +210,42 @@ def test_absolute_values_in_docstrings_are_not_substitutions() -> None:
         "    |kept|",
         r"\|z\|",
     ]
+
+
+def load_ext(name: str) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(name, DOCS / "_ext" / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def write_notebook(path: Path, *sources: str) -> None:
+    cells: list[dict[str, object]] = [
+        {"cell_type": "code", "execution_count": None, "id": f"c{i}", "metadata": {},
+         "outputs": [], "source": src}
+        for i, src in enumerate(sources)
+    ]  # fmt: skip
+    kernel = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nb = {"cells": cells, "metadata": {"kernelspec": kernel}, "nbformat": 4, "nbformat_minor": 5}
+    path.write_text(json.dumps(nb))
+
+
+def test_notebooks_execute_once_and_a_raising_cell_fails(tmp_path: Path) -> None:
+    """docs/_ext/nbexec.py: outputs and the source's stamp; kept while current; errors fail."""
+    pytest.importorskip("nbclient")
+    nbexec = load_ext("nbexec")
+    good, bad, out = tmp_path / "good.ipynb", tmp_path / "bad.ipynb", tmp_path / "out"
+    write_notebook(good, "print(6 * 7)")
+    nbexec.execute_notebooks([good], out, wall_timeout=120.0)
+    copy = out / "good.ipynb"
+    outputs = json.loads(copy.read_text())["cells"][0]["outputs"]
+    assert "".join(outputs[0]["text"]).strip() == "42" and nbexec.is_current(good, copy)
+    before = copy.stat().st_mtime_ns
+    nbexec.execute_notebooks([good], out, wall_timeout=120.0)  # unchanged: not run again
+    assert copy.stat().st_mtime_ns == before
+    write_notebook(bad, "1 / 0")
+    with pytest.raises(RuntimeError, match=r"bad\.ipynb: a cell raised") as info:
+        nbexec.execute_notebooks([good, bad], out, wall_timeout=120.0)
+    assert "ZeroDivisionError" in str(info.value)
+    assert not (out / "bad.ipynb").exists()
