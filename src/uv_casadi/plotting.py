@@ -513,8 +513,12 @@ def plot_path(
 
     Parameters and return as :func:`plot_trajectory`.
     """
+    from matplotlib.figure import Figure
+
     length = vehicle_length or float(traj.meta.get("params", {}).get("length", 1.2))
-    fig = _new_figure((7.5, 6.5))
+    _show_figures_in_ipython()
+    fig = Figure(figsize=(7.5, 6.5))  # margins for the 3-D labels (no layout engine sees them)
+    fig.subplots_adjust(**ANIMATION_MARGINS)
     ax3 = fig.add_subplot(axes_class=PathAxes3D)
     _draw_path_3d(ax3, traj, frames=frames, vehicle_length=length)
     _finish_3d(ax3, traj.position, pad=0.6 * _frame_scale(traj.position, length))
@@ -588,10 +592,13 @@ def plot_comparison(
     colours = {label: _COLOURS[i % len(_COLOURS)] for i, label in enumerate(labels)}
     n_thr = max(tr.thrust.shape[1] for tr in trajectories.values())
     fig = _new_figure((16.0, 10.0))
-    outer = fig.add_gridspec(1, 3, width_ratios=(1.1, 0.16, 1.9))
+    # a margin on the left and a gap in the middle for the 3-D labels
+    outer = fig.add_gridspec(1, 4, width_ratios=(0.05, 1.1, 0.16, 1.9))
     groups = _groups_of_a_size(trajectories)
     shared = len(groups) == 1
-    left = outer[0, 0].subgridspec(len(groups), 1, hspace=0.12)
+    # (and a strip below them for the lowest box's labels)
+    left = outer[0, 1].subgridspec(len(groups) + 1, 1, hspace=0.12,
+                                   height_ratios=[1.0] * len(groups) + [0.06])  # fmt: skip
     for g, group in enumerate(groups):
         ax3 = fig.add_subplot(left[g, 0], axes_class=PathAxes3D)
         pos = np.vstack([trajectories[k].position for k in group])
@@ -603,7 +610,7 @@ def plot_comparison(
         if not shared:
             ax3.set_title(", ".join(group), fontsize=10)
     # one panel per quantity
-    right = outer[0, 2].subgridspec(5, 1, hspace=0.0)
+    right = outer[0, 3].subgridspec(5, 1, hspace=0.0)
     axes: list[Axes] = []
     for row in range(5):
         count = n_thr if row == 4 else 3
@@ -718,6 +725,9 @@ def plot_plan(
 
 
 # -- animation ------------------------------------------------------------------------
+
+ANIMATION_MARGINS = {"left": 0.1, "right": 0.86, "bottom": 0.14, "top": 0.9}
+"""Where the 3-D box of an animation sits in its figure: room for the axis labels."""
 
 ANIMATION_SUFFIXES = (".gif", ".mp4")
 """The formats of an animation file, chosen by its suffix (any case)."""
@@ -965,7 +975,7 @@ def animate_trajectory(
 
     _show_figures_in_ipython()
     fig = Figure(figsize=figsize, dpi=dpi)  # a fixed layout: the same in every frame
-    fig.subplots_adjust(left=0.0, right=0.94, bottom=0.02, top=0.95)
+    fig.subplots_adjust(**ANIMATION_MARGINS)
     ax: Any = fig.add_subplot(axes_class=PathAxes3D)
     ax.plot(*pos.T, color="0.6", ls=":", lw=1.0)
     shown = [pos, *_draw_obstacles(ax, obstacles, target)]

@@ -167,6 +167,13 @@ def overlapping_labels(fig: Figure) -> list[tuple[str, str]]:
     ]
 
 
+def labels_cut_off(fig: Figure) -> list[str]:
+    """The labels that reach past the figure's edge (drawn only in part)."""
+    width, height = fig.bbox.width, fig.bbox.height
+    return [text for text, box in text_boxes(fig)
+            if box.x0 < 0 or box.y0 < 0 or box.x1 > width or box.y1 > height]  # fmt: skip
+
+
 @pytest.fixture(scope="module")
 def paper_runs() -> dict[str, dict[str, Trajectory]]:
     """The paper's three cases in the three presets, 20 s: the runs of ``uv-casadi cases``."""
@@ -179,13 +186,15 @@ def paper_runs() -> dict[str, dict[str, Trajectory]]:
     }
 
 
-def test_the_check_finds_overlapping_labels() -> None:
-    """The overlap check can fail: two labels drawn on each other are found."""
+def test_the_checks_find_overlapping_and_cut_labels() -> None:
+    """The label checks can fail: two labels drawn on each other, one past the edge."""
     fig = Figure()
     ax = fig.add_subplot()
     ax.text(0.5, 0.5, "one label", transform=ax.transAxes)
     ax.text(0.52, 0.5, "another", transform=ax.transAxes)
+    ax.text(0.98, 0.2, "cut at the right", transform=fig.transFigure)
     assert overlapping_labels(fig) == [("one label", "another")]
+    assert labels_cut_off(fig) == ["cut at the right"]
 
 
 @pytest.mark.slow
@@ -193,9 +202,12 @@ def test_the_check_finds_overlapping_labels() -> None:
 def test_no_two_labels_overlap(paper_runs: dict[str, dict[str, Trajectory]], case: str) -> None:
     """The figures of ``uv-casadi cases`` (each run, and the comparison): no label on another."""
     runs = paper_runs[case]
-    assert overlapping_labels(plot_comparison(runs, title=case)) == []
+    compare = plot_comparison(runs, title=case)
+    assert overlapping_labels(compare) == [] and labels_cut_off(compare) == []
     for preset, traj in runs.items():
-        assert overlapping_labels(traj.plot(title=f"{case} {preset}")) == [], preset
+        for fig in (traj.plot(title=f"{case} {preset}"), traj.plot_3d(), traj.animate().figure):
+            assert overlapping_labels(fig) == [], preset
+            assert labels_cut_off(fig) == [], preset
 
 
 def test_a_loop_is_continuous_in_pitch() -> None:
