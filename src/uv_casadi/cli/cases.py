@@ -53,6 +53,12 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     names = _file_names(presets, PAPER_CASES, args.no_plot, movie)
     check_out_dir("--out-dir", args.out_dir, names)
     params = params_from_args(args)
+    if params.n_thrusters != 4:
+        raise UsageError.for_flag(
+            "--params",
+            f"the paper's thrust cases are for its 4 thrusters; this vehicle has "
+            f"{params.n_thrusters} (use simulate --thrust for it)",
+        )
     models = {preset: model_from_args(args, preset, params) for preset in presets}
     compiled = False if args.no_compile else None
     rows = []

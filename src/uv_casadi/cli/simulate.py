@@ -94,6 +94,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     compiled = False if args.no_compile else None
     run_args: dict[str, Any] = {"t_final": t_final, "dt": dt, "x0": x0, "compiled": compiled}
     steps = _steps(thrust, t_final, dt)
+    _check_run_size(steps, args.out)
     streamed = steps > STREAM_STEPS
     written = []
     if streamed:  # the CSV written while simulating, the figure of a decimated copy after
@@ -153,6 +154,41 @@ def _steps(thrust: Any, t_final: float | None, dt: float) -> int:
     if not (math.isfinite(t_final) and math.isfinite(dt) and t_final > 0 and dt > 0):
         return 0
     return round(t_final / dt)
+
+
+MAX_STEPS = 10**9
+"""The most steps a run may take: about an hour of the compiled loop, and with ``--out``
+a CSV of some 300 GB."""
+
+CSV_ROW_BYTES = 300
+"""About what one row of the trajectory CSV takes (17 numbers of about 17 characters)."""
+
+
+def _check_run_size(steps: int, out: str | None) -> None:
+    """Refuse, before any work, a run too long to finish or a CSV the disk cannot hold."""
+    import shutil
+    from pathlib import Path
+
+    flag = "--t-final" if steps else "--thrust-file"
+    if steps > MAX_STEPS:
+        raise UsageError.for_flag(
+            flag,
+            f"asks for {steps:.3g} steps, more than {MAX_STEPS:.0e} (hours of simulation); "
+            "use a larger --dt or a shorter run",
+        )
+    if out:
+        need = steps * CSV_ROW_BYTES
+        folder = Path(out).resolve().parent
+        try:
+            free = shutil.disk_usage(folder).free
+        except OSError:
+            return
+        if need > free:
+            raise UsageError.for_flag(
+                flag,
+                f"would write about {need / 1e9:.3g} GB to --out, more than the "
+                f"{free / 1e9:.3g} GB free on its disk",
+            )
 
 
 def _stream(

@@ -120,3 +120,13 @@ def test_a_numerical_failure_names_the_case(
     report = ran.json()
     assert report["status"] == "numerical_failure" and report["exit_code"] == 1
     assert report["message"].startswith("case1 ideal: ") and report["message"] in ran.err
+
+
+def test_cases_refuse_a_vehicle_of_other_than_four_thrusters(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """The paper's cases are four thrusts: REMUS 100 (one thruster) is refused, naming --params."""
+    ran = run(capsys, "cases", "--params", "remus100", "--out-dir", str(tmp_path / "out"))
+    assert_bad_input(ran, "--params")
+    assert "4 thrusters" in ran.err and "has 1" in ran.err
+    assert not (tmp_path / "out").exists()

@@ -274,3 +274,21 @@ def test_full_model_with_thruster_lag_writes_actual_thrust(
     assert traj["f1"][-1] == 40.0 and traj["f1_actual"][-1] == pytest.approx(
         30 * (1 - np.exp(-4.0)), rel=1e-6
     )
+
+
+def test_a_run_too_long_or_too_big_for_the_disk_is_refused(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """1e9 s at 0.01 s: refused in words before any work; a CSV larger than the free disk too."""
+    ran = run(capsys, "simulate", "--thrust", "1,1,1,1", "--t-final", "1e9")
+    assert_bad_input(ran, "--t-final")
+    assert "steps" in ran.err
+    import shutil
+    from collections import namedtuple
+
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda _: usage(10**9, 0, 10**6))
+    out = tmp_path / "big.csv"
+    ran = run(capsys, "simulate", "--thrust", "1,1,1,1", "--t-final", "100", "--out", str(out))
+    assert_bad_input(ran, "--t-final")
+    assert "GB free" in ran.err and not out.exists()
