@@ -11,7 +11,14 @@ iteration or full re-solves) and :mod:`~uv_casadi.control.lqr`
 from __future__ import annotations
 
 from .figures import plot_control
-from .loop import Controller, ControlResult, attitude_error, closed_loop
+from .loop import (
+    KNOWN_START_STD,
+    MISMATCH_PROCESS_NOISE,
+    Controller,
+    ControlResult,
+    attitude_error,
+    closed_loop,
+)
 from .lqr import TrackingLQR
 from .mpc import DEFAULT_WEIGHTS, MpcOptions, MpcStep, NonlinearMPC
 from .reference import (
@@ -27,6 +34,8 @@ __all__ = [
     "DEFAULT_CURRENT_THRESHOLD",
     "DEFAULT_TURN_RATE",
     "DEFAULT_WEIGHTS",
+    "KNOWN_START_STD",
+    "MISMATCH_PROCESS_NOISE",
     "ControlResult",
     "Controller",
     "Mismatch",

@@ -30,12 +30,28 @@ from .reference import Reference
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
-__all__ = ["KNOWN_START_STD", "ControlResult", "Controller", "attitude_error", "closed_loop"]
+__all__ = [
+    "KNOWN_START_STD",
+    "MISMATCH_PROCESS_NOISE",
+    "ControlResult",
+    "Controller",
+    "attitude_error",
+    "closed_loop",
+]
 
 KNOWN_START_STD: tuple[float, ...] = (0.05,) * 3 + (0.02,) * 3 + (0.02,) * 6 + (0.2, 0.2)
 """Prior standard deviations of :func:`closed_loop`'s default estimator: the run starts
 from a known state (a surveyed launch point, at rest), [x, y, z] (m), [phi, theta, psi]
 (rad), [u, v, w, p, q, r] (m/s, rad/s) and the horizontal current (m/s)."""
+
+MISMATCH_PROCESS_NOISE: tuple[float, ...] = tuple(
+    10 * v for v in (0.005, 0.005, 0.005, 0.002, 0.002, 0.002)
+)
+"""Process noise of :func:`closed_loop`'s default estimator: ten times the plant's calm-sea
+disturbance (:data:`~uv_casadi.closedloop.DEFAULT_DISTURBANCE`), for a controller's model
+whose numbers are 20 % off.  With the calm-sea value the filter trusts its wrong model,
+gates out the position fixes and, in a 0.2 m/s current, drifts 0.7 m from the truth
+(measured on ``draw_plant`` seed 3); with this one it stays within 0.06 m."""
 
 
 class Controller(Protocol):
@@ -49,7 +65,9 @@ class Controller(Protocol):
     def reset(self, thrust0: Any = None) -> Any:
         """Start a new run."""
 
-    def control(self, t: float, x_hat: Any, current: Any = None) -> MpcStep:
+    def control(
+        self, t: float, x_hat: Any, current: Any = None, current_std: Any = None
+    ) -> MpcStep:
         """The thrust at time ``t`` for the estimate ``x_hat`` and the estimated current."""
 
     def describe(self) -> dict[str, Any]:
@@ -224,7 +242,8 @@ def closed_loop(
         The sensors on board; default ``"default"``.
     estimator : ExtendedKalmanFilter, optional
         Default an EKF on the controller's model with the sensors' noises,
-        started at the known initial state (:data:`KNOWN_START_STD`).
+        started at the known initial state (:data:`KNOWN_START_STD`), its process
+        noise :data:`MISMATCH_PROCESS_NOISE`.
     t_final : float, optional
         Length of the run (s); default 40.
     period : float, optional
@@ -250,7 +269,8 @@ def closed_loop(
         if model is None:
             raise InputError("estimator", "must be given for a controller without a model")
         start = np.zeros(12) if x0 is None else np.asarray(x0, dtype=float)
-        estimator = ExtendedKalmanFilter(model, estimate0=start, initial_std=KNOWN_START_STD)
+        estimator = ExtendedKalmanFilter(model, estimate0=start, initial_std=KNOWN_START_STD,
+                                         process_noise=MISMATCH_PROCESS_NOISE)  # fmt: skip
     controller.reset()
     steps: list[MpcStep] = []
     held: list[np.ndarray] = []
@@ -258,7 +278,7 @@ def closed_loop(
     n_total = round(t_final / period) if period > 0 else 0
 
     def law(t: float, _estimate: np.ndarray) -> np.ndarray:
-        step = controller.control(t, ekf.estimate, ekf.current_estimate)
+        step = controller.control(t, ekf.estimate, ekf.current_estimate, ekf.std_[12:])
         steps.append(step)
         held.append(_held(controller, ekf))
         if progress is not None:
@@ -282,6 +302,6 @@ def closed_loop(
 
 
 def _held(controller: Controller, ekf: ExtendedKalmanFilter) -> np.ndarray:
-    current = getattr(controller, "filtered_current", None)
+    current = getattr(controller, "heading_current", None)
     c = ekf.current_estimate if current is None else current
     return controller.reference.held_pose(c)

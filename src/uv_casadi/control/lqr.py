@@ -105,8 +105,10 @@ class TrackingLQR:
         """Nothing to forget (the gains are fixed); returns ``self``."""
         return self
 
-    def control(self, t: float, x_hat: Any, current: Any = None) -> MpcStep:
-        """``u_ref(t) - K(t) (x_hat - x_ref(t))``, clipped to the bounds; ``current`` is unused."""
+    def control(
+        self, t: float, x_hat: Any, current: Any = None, current_std: Any = None
+    ) -> MpcStep:
+        """``u_ref(t) - K(t) (x_hat - x_ref(t))``, clipped; ``current`` and its std unused."""
         wall0 = time.perf_counter()
         k = min(int(np.floor(t / self.period + 1e-9)), self._hold_index if t >=
                 self.reference.end_time else len(self._K) - 1)  # fmt: skip

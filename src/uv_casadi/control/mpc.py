@@ -505,8 +505,14 @@ class NonlinearMPC:
         self._t: float | None = None
         self._prepared: dict[str, Any] | None = None
         self._current: np.ndarray | None = None
+        self._heading_current = np.zeros(3)
         self.n_flagged = 0
         return self
+
+    @property
+    def heading_current(self) -> np.ndarray | None:
+        """The current (NED, m/s) the held heading faced at the last step (zeros: none)."""
+        return None if self._current is None else self._heading_current.copy()
 
     @property
     def filtered_current(self) -> np.ndarray | None:
@@ -577,10 +583,14 @@ class NonlinearMPC:
         return {"A": A, "B": B, "d": d, "Phi": Phi, "Gam": Gam, "c": c,
                 "gap": float(np.abs(d).max())}  # fmt: skip
 
-    def prepare(self, t: float, current: Any = None) -> None:
+    def prepare(self, t: float, current: Any = None, current_std: Any = None) -> None:
         """Preparation phase at control time ``t`` (s): shift, linearise, condense.
 
-        ``current`` is the estimated current (NED, m/s) the model uses.
+        ``current`` is the estimated current (NED, m/s) the model uses;
+        ``current_std`` its standard deviations (m/s): the held heading faces
+        the current only where its horizontal speed exceeds three of them
+        (and the reference's ``current_threshold``), since below that it is
+        indistinguishable from the model's own error.
         """
         wall0 = time.perf_counter()
         c = np.zeros(3) if current is None else np.asarray(current, dtype=float).reshape(3)
@@ -591,12 +601,21 @@ class NonlinearMPC:
             alpha = 1.0 - np.exp(-max(float(t) - self._t, 0.0) / tau)
             self._current = self._current + alpha * (c - self._current)
         c = self._current.copy()
+        heading = c.copy()
+        if current_std is not None:
+            sd = np.zeros(3)
+            given = np.asarray(current_std, dtype=float).reshape(-1)[:3]
+            sd[: given.size] = given
+            if np.hypot(c[0], c[1]) <= 3.0 * np.hypot(sd[0], sd[1]):
+                heading[:] = 0.0
+        self._heading_current = heading
         numbers = self._numbers.copy()
         numbers[self._current_slice] = c
-        X, U = self._guess(float(t), c)
+        X, U = self._guess(float(t), heading)
         ref_X, ref_U = self.reference.sample(
-            t + self.options.interval * np.arange(self.options.intervals + 1), c, float(X[0, 5])
-        )
+            t + self.options.interval * np.arange(self.options.intervals + 1), heading,
+            float(X[0, 5]),
+        )  # fmt: skip
         self._prepared = {
             "t": float(t), "current": c, "numbers": numbers, "X": X, "U": U,
             "ref_X": ref_X, "ref_U": ref_U, "first": self._X is None,
@@ -804,9 +823,14 @@ class NonlinearMPC:
         return MpcStep(thrust, status, iterations, total, prep["time"], feedback_time,
                        X.copy(), U.copy())  # fmt: skip
 
-    def control(self, t: float, x_hat: Any, current: Any = None) -> MpcStep:
-        """Both phases at once: the thrust at time ``t`` (s) for the estimate ``x_hat`` (12,)."""
-        self.prepare(t, current)
+    def control(
+        self, t: float, x_hat: Any, current: Any = None, current_std: Any = None
+    ) -> MpcStep:
+        """Both phases at once: the thrust at time ``t`` (s) for the estimate ``x_hat`` (12,).
+
+        ``current`` and ``current_std`` as for :meth:`prepare`.
+        """
+        self.prepare(t, current, current_std)
         return self.feedback(x_hat)
 
     def describe(self) -> dict[str, Any]:

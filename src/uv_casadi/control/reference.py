@@ -27,7 +27,7 @@ from ..validation import check_instance, check_number, check_vector
 
 __all__ = ["DEFAULT_CURRENT_THRESHOLD", "Reference", "heading_into_current", "unwrap_near"]
 
-DEFAULT_CURRENT_THRESHOLD = 0.1
+DEFAULT_CURRENT_THRESHOLD = 0.03
 """Horizontal current speed (m/s) above which a held heading faces into the current."""
 
 DEFAULT_TURN_RATE = 0.5
