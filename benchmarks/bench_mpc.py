@@ -20,7 +20,7 @@ wall second, plant and estimator included).
 a uniform direction, unknown to the controller (seeded: run ``i`` draws
 with seed ``i``); each 40 s, errors over 30-40 s against the pose the
 controller holds (the target, its heading turned into the current it
-estimates when that exceeds 0.1 m/s).  A run succeeds within 0.05 m and 1
+estimates where that exceeds three of its standard deviations).  A run succeeds within 0.05 m and 1
 deg with perfect sensors (0.2 m and 3 deg with ``--sensors default``).
 
 Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_mpc.py`` (``--quick``:
