@@ -30,7 +30,7 @@ from queue import Empty
 from typing import Any
 
 CELL_RAISED = 3  # exit code of a run whose notebook raised (not retried)
-CELL_TIMEOUT = 120  # s, for one cell (the longest takes seconds)
+CELL_TIMEOUT = 600  # s, for one cell (as tests/integration/test_notebook_outputs.py allows)
 STAMP = "uv_casadi_docs"
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
 
@@ -77,7 +77,7 @@ def _run_one(source: Path, copy: Path, wall_timeout: float, tries: int) -> str:
 
 
 def execute_notebooks(
-    sources: list[Path], folder: Path, jobs: int = 2, wall_timeout: float = 300.0, tries: int = 2
+    sources: list[Path], folder: Path, jobs: int = 2, wall_timeout: float = 1800.0, tries: int = 2
 ) -> None:
     """Execute every source notebook whose copy in ``folder`` is missing or stale."""
     folder.mkdir(exist_ok=True)
@@ -98,7 +98,7 @@ def _execute(source: Path, copy: Path) -> None:
     import nbformat
     from jupyter_core.utils import ensure_async
     from nbclient import NotebookClient
-    from nbclient.exceptions import CellExecutionError
+    from nbclient.exceptions import CellExecutionError, CellTimeoutError
 
     class Client(NotebookClient):  # type: ignore[misc]
         """Reads the shell and IOPub channels in slices of a second.
@@ -137,7 +137,7 @@ def _execute(source: Path, copy: Path) -> None:
         )
         try:
             client.execute()
-        except CellExecutionError as exc:
+        except (CellExecutionError, CellTimeoutError) as exc:
             print(exc, file=sys.stderr)
             sys.exit(CELL_RAISED)
     nb.metadata[STAMP] = {"source_sha256": _sha256(source)}
