@@ -10,7 +10,7 @@ import pytest
 from uv_casadi.cli import main
 
 HEADER = "t,x,y,z,phi,theta,psi,u,v,w,p,q,r,f1,f2,f3,f4"
-"""The trajectory CSV's first 17 columns, as DESIGN.md fixes them."""
+"""The trajectory CSV's first 17 columns, as docs/cli.md fixes them."""
 
 
 class Ran(NamedTuple):

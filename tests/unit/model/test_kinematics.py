@@ -1,4 +1,4 @@
-"""Rotation matrices and attitude kinematics (eqs. 4-6, ERRATA.md points 1-2)."""
+"""Rotation matrices and attitude kinematics (eqs. 4-6, docs/theory.md, corrections 1-2)."""
 
 from __future__ import annotations
 
@@ -58,7 +58,7 @@ def test_rotation_is_zyx_product_orthogonal_det1(angles: tuple[float, float, flo
 
 
 def test_errata_entries() -> None:
-    """ERRATA point 1, the entries the paper's eq. 5 prints wrong."""
+    """docs/theory.md, correction 1, the entries the paper's eq. 5 prints wrong."""
     phi, theta, psi = 0.3, -0.7, 1.9
     c, s = np.cos, np.sin
     rot = num(rotation_from_euler(phi, theta, psi))

@@ -1,4 +1,4 @@
-"""VehicleParams and the thrust matrix (eq. 15, ERRATA.md points 7-8)."""
+"""VehicleParams and the thrust matrix (eq. 15, docs/theory.md, corrections 7-8)."""
 
 from __future__ import annotations
 
@@ -24,12 +24,12 @@ def test_defaults_are_the_papers_numbers(params: VehicleParams) -> None:
         params.buoyancy_force == params.weight == pytest.approx(28.6 * 9.81, rel=EXACT, abs=EXACT)
     )
     assert params.center_of_buoyancy == (0.0, 0.0, -0.015)
-    # ERRATA point 5: W h = 4.21 N m
+    # docs/theory.md, correction 5: W h = 4.21 N m
     assert params.weight * params.h_cb == pytest.approx(4.2085, rel=0, abs=PAPER_ROUNDING)
 
 
 def test_inertias_are_a_solid_cylinder_of_radius_0p1(params: VehicleParams) -> None:
-    """ERRATA point 7: the stated inertias match r = 100 mm, l = 1.2 m."""
+    """docs/theory.md, correction 7: the stated inertias match r = 100 mm, l = 1.2 m."""
     r, m, length = params.hull_radius, params.mass, params.length
     assert 0.5 * m * r**2 == pytest.approx(params.Ixx, rel=INERTIA_ROUNDING, abs=0)
     assert m * (3 * r**2 + length**2) / 12 == pytest.approx(params.Iyy, rel=INERTIA_ROUNDING, abs=0)

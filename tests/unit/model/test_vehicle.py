@@ -15,7 +15,7 @@ RNG = np.random.default_rng(3)
 
 
 def errata_g(p: VehicleParams, phi: float, theta: float) -> np.ndarray:
-    """ERRATA.md point 4, Fossen's g(eta) written out term by term."""
+    """docs/theory.md, correction 4, Fossen's g(eta) written out term by term."""
     w, b = p.weight, p.buoyancy_force
     xg, yg, zg = p.r_g
     xb, yb, zb = p.center_of_buoyancy
@@ -49,7 +49,7 @@ def test_restoring_force_matches_errata_formula(kinematics: str) -> None:
 def test_eq11_neutral_vehicle(
     models: dict[tuple[str, str], VehicleModel], params: VehicleParams
 ) -> None:
-    """ERRATA point 5: g = [0, 0, 0, W h c(theta) s(phi), W h s(theta), 0], restoring."""
+    """docs/theory.md, correction 5: g = [0, 0, 0, W h c(theta) s(phi), W h s(theta), 0]."""
     model = models[("restoring", "euler")]
     wh = params.weight * params.h_cb
     phi, theta = 0.2, -0.3
