@@ -50,8 +50,9 @@ MISMATCH_PROCESS_NOISE: tuple[float, ...] = tuple(
 """Process noise of :func:`closed_loop`'s default estimator: ten times the plant's calm-sea
 disturbance (:data:`~uv_casadi.closedloop.DEFAULT_DISTURBANCE`), for a controller's model
 whose numbers are 20 % off.  With the calm-sea value the filter trusts its wrong model,
-gates out the position fixes and, in a 0.2 m/s current, drifts 0.7 m from the truth
-(measured on ``draw_plant`` seed 3); with this one it stays within 0.06 m."""
+gates out the position fixes and, in a 0.2 m/s current, drifted 0.7 m from the truth
+(observed on ``draw_plant`` seed 3); with this one it stays within 0.15 m
+(``test_holds_in_a_current_with_the_default_sensors``)."""
 
 
 class Controller(Protocol):
