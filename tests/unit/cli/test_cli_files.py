@@ -339,7 +339,11 @@ def test_a_long_run_needs_constant_memory(tmp_path: Path) -> None:
         "from uv_casadi.cli import main\n"
         "code = main(['simulate', '--thrust', '1,1,1,1', '--model', 'ideal',\n"
         "             '--t-final', '20000', '--json'])\n"
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\n"
+        # VmHWM: this process's own peak; ru_maxrss keeps the high-water mark of the
+        # parent it was forked from (preserved across execve), here pytest's
+        "hwm = [l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')]\n"
+        "print(hwm[0] if hwm else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,\n"
+        "      file=sys.stderr)\n"
         "sys.exit(code)\n"
     )
     done = subprocess.run(
@@ -348,5 +352,5 @@ def test_a_long_run_needs_constant_memory(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
     report = json.loads(done.stdout)
     assert report["streamed"] is True and report["steps"] == 2_000_000
-    peak_mb = int(done.stderr.split()[-1]) / 1024  # ru_maxrss is in kB on Linux
+    peak_mb = int(done.stderr.split()[-1]) / 1024  # kB on Linux
     assert peak_mb < 300, f"peak {peak_mb:.0f} MB"  # in memory: about 700 MB
