@@ -23,6 +23,7 @@ from ..closedloop.result import ClosedLoopResult
 from ..closedloop.run import run_closed_loop
 from ..closedloop.sensors import SensorSuite
 from ..errors import InputError
+from ..model.kinematics import rotation_matrices
 from ..validation import check_instance
 from .mpc import MpcStep
 from .reference import Reference
@@ -75,25 +76,6 @@ class Controller(Protocol):
         """JSON-ready description."""
 
 
-def _rotation(angles: np.ndarray) -> np.ndarray:
-    """Body-to-NED rotation matrices (n, 3, 3) of [phi, theta, psi] rows (ZYX Euler angles)."""
-    a = np.atleast_2d(angles)
-    cf, sf = np.cos(a[:, 0]), np.sin(a[:, 0])
-    ct, st = np.cos(a[:, 1]), np.sin(a[:, 1])
-    cp, sp = np.cos(a[:, 2]), np.sin(a[:, 2])
-    R = np.empty((a.shape[0], 3, 3))
-    R[:, 0, 0] = cp * ct
-    R[:, 0, 1] = -sp * cf + cp * st * sf
-    R[:, 0, 2] = sp * sf + cp * cf * st
-    R[:, 1, 0] = sp * ct
-    R[:, 1, 1] = cp * cf + sf * st * sp
-    R[:, 1, 2] = -cp * sf + st * sp * cf
-    R[:, 2, 0] = -st
-    R[:, 2, 1] = ct * sf
-    R[:, 2, 2] = ct * cf
-    return R
-
-
 def attitude_error(angles: Any, target: Any) -> np.ndarray:
     """Geodesic angle (rad) between attitudes: the rotation taking one to the other.
 
@@ -109,8 +91,8 @@ def attitude_error(angles: Any, target: Any) -> np.ndarray:
     numpy.ndarray, shape (n,)
         ``arccos((trace(R_a^T R_b) - 1) / 2)`` in [0, pi].
     """
-    Ra = _rotation(np.asarray(angles, dtype=float))
-    Rb = _rotation(np.asarray(target, dtype=float))
+    Ra = rotation_matrices(np.asarray(angles, dtype=float))
+    Rb = rotation_matrices(np.asarray(target, dtype=float))
     tr = np.einsum("nij,nij->n", Ra, np.broadcast_to(Rb, Ra.shape))
     return np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0))
 
