@@ -63,12 +63,13 @@ def test_design_halves_the_standard_errors_of_four_numbers(full_model: VehicleMo
     """Four numbers, the yaw added mass among them: every standard error at least halved.
 
     The yaw added mass enters the roll and pitch equations through the added-mass
-    Coriolis terms in q r and p r, so it needs the vehicle to pitch and turn at once, as
-    case 2's open-loop spiral does (2.5 m/s, 1.3 rad/s, 47 deg of pitch).  With the
-    default attitude weights the autopilot keeps it level and its D-optimal design
-    determines the yaw added mass worse than case 2 (0.91); with looser attitude
-    weights, a faster cruise and the criterion on the smallest improvement, every number
-    is determined at least twice as well (measured 4.3, 4.0, 3.2, 3.2).
+    Coriolis terms in q r and p r, so it needs the vehicle to roll or pitch as it turns,
+    as case 2's open-loop spiral does (test_page_numbers.py).  With the default attitude
+    weights the D-optimal design does so far less and determines the yaw added mass
+    worse than case 2 (the next test); with looser attitude weights, a faster
+    cruise and the criterion on the smallest improvement, every number is determined at
+    least three times as well, by a run that pitches past 70 deg and turns at over
+    0.6 rad/s at over 2.4 m/s, rolling as it turns (RMS of p r above 0.4 (rad/s)^2).
     """
     design = design_experiment(
         full_model, FOUR, 20.0, segments=8, speeds=(0.5, 2.5), max_heading=math.radians(180),
@@ -79,4 +80,33 @@ def test_design_halves_the_standard_errors_of_four_numbers(full_model: VehicleMo
     assert np.all(np.abs(run.thrust) <= 20.0 + 1e-9)
     # the depth penalty is soft (1 per 0.1 m past a bound): a few centimetres at most
     assert np.all((run.measurements["z"] >= -3.05) & (run.measurements["z"] <= 3.05))
-    assert np.all(design.improvement() >= 2.0), design.improvement()
+    assert np.all(design.improvement() >= 3.0), design.improvement()
+    # it pitches and turns at once, at the fast autopilot's cruise
+    m = run.measurements
+    assert np.degrees(np.abs(m["theta"]).max()) > 70.0, np.degrees(np.abs(m["theta"]).max())
+    assert np.abs(m["r"]).max() > 0.6, np.abs(m["r"]).max()
+    assert np.sqrt(m["u"] ** 2 + m["v"] ** 2 + m["w"] ** 2).max() > 2.4
+    assert np.sqrt(np.mean((m["p"] * m["r"]) ** 2)) > 0.4  # rolls as it turns
+
+
+@pytest.mark.slow
+def test_default_attitude_weights_leave_the_yaw_added_mass_to_case_two(
+    full_model: VehicleModel,
+) -> None:
+    """The four numbers by the D-optimal design at the default autopilot weights (6 segments,
+    120 evaluations): the surge numbers and the cross-flow drag at least twice as well as
+    with the best paper case, the yaw added mass worse than with case 2.  The run cruises
+    at 1.5 m/s at most, and rolls and pitches while it turns far less than case 2's spiral
+    (the RMS of p r and q r, the factors of the added-mass Coriolis terms in which the yaw
+    added mass enters the pitch and roll equations: 0.85 and 0.70 (rad/s)^2 for case 2,
+    test_page_numbers.py)."""
+    design = design_experiment(
+        full_model, FOUR, 20.0, segments=6, max_heading=math.radians(90), max_evaluations=120
+    )
+    ratio = design.improvement()
+    yaw = FOUR.index("hydrodynamics.added_mass[5]")
+    assert np.all(np.delete(ratio, yaw) >= 2.0) and ratio[yaw] < 1.0, ratio
+    m = design.experiment.measurements
+    assert np.sqrt(m["u"] ** 2 + m["v"] ** 2 + m["w"] ** 2).max() < 1.55
+    assert np.sqrt(np.mean((m["p"] * m["r"]) ** 2)) < 0.3
+    assert np.sqrt(np.mean((m["q"] * m["r"]) ** 2)) < 0.3

@@ -77,6 +77,9 @@ def test_standard_errors_agree_with_monte_carlo(
     spread = est_a.std(axis=0, ddof=1)
     ratio = se_a.mean(axis=0) / spread
     assert np.all(np.abs(ratio - 1) < 0.2), ratio
+    # unbiased: the mean of 200 draws within a quarter of the spread (3.5 of its own errors)
+    bias = est_a.mean(axis=0) - target
+    assert np.all(np.abs(bias) < 0.25 * spread), bias / spread
 
 
 def test_gain_surge_added_mass_and_drag_in_surge_runs(
