@@ -24,7 +24,9 @@ estimates where that exceeds three of its standard deviations).  A run succeeds 
 deg with perfect sensors (0.2 m and 3 deg with ``--sensors default``).
 
 Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_mpc.py`` (``--quick``:
-fewer steps of the plain controller and 10 Monte Carlo runs; ``--runs N``).
+fewer steps of the plain controller and 10 Monte Carlo runs; ``--runs N``;
+``--speed-only``: the speed table alone, no Monte Carlo; ``--skip-speed``: the
+Monte Carlo alone).
 One BLAS thread: the controller's matrices are small, and a second thread
 only contends with the plant on a 2-core machine.
 """
@@ -202,6 +204,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=None)
     ap.add_argument("--sensors", default="perfect")
     ap.add_argument("--skip-speed", action="store_true")
+    ap.add_argument("--speed-only", action="store_true", help="no Monte Carlo (as --runs 0)")
     args = ap.parse_args()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()  # fmt: skip
@@ -233,6 +236,8 @@ def main() -> None:
             f"{rows['rti']['flagged']}, sqp {rows['sqp']['flagged']}"
         )
     runs = args.runs if args.runs is not None else (10 if args.quick else 100)
+    if args.speed_only:
+        runs = 0
     if runs:
         monte_carlo(model, plan, runs, args.sensors)
 

@@ -25,7 +25,7 @@ import numpy as np
 from ..caching import BoundedCache
 from ..errors import CompilationError, CompilerWarning
 
-__all__ = ["FunctionKernel", "compile_disabled"]
+__all__ = ["FunctionKernel", "compile_disabled", "load_library"]
 
 _CFLAGS = ("-O1", "-fPIC", "-shared", "-fno-fast-math", "-ffp-contract=off")
 """-O1: an RK4 step and its Jacobian make half a megabyte of C; -O1 compiles it in a
@@ -119,24 +119,55 @@ class FunctionKernel:
 
 def _load(function: ca.Function) -> Any:
     """(library, entry point, work sizes) of a Function, compiled once per process and source."""
+    lib, sizes = load_library([function], f"uv_{function.name()}")
+    return lib, getattr(lib, function.name()), sizes[function.name()]
+
+
+def load_library(
+    functions: list[ca.Function],
+    stem: str,
+    extra_source: str = "",
+    cflags: tuple[str, ...] = _CFLAGS,
+) -> tuple[Any, dict[str, tuple[int, int, int, int]]]:
+    """Generate the C code of ``functions`` (and ``extra_source`` after it), compile, load.
+
+    Returns the loaded library and, by function name, its work sizes
+    ``(n_arg, n_res, n_iw, n_w)`` (what ``<name>_work`` reports).  Compiled
+    once per process and source, and cached on disk by
+    :func:`uv_casadi.simulation.compiled.build_library`.  ``extra_source``
+    is C that may call the functions by name (a loop over them, say);
+    ``cflags`` the compiler's flags.
+
+    Raises
+    ------
+    CompilationError
+        When no compiler works or the library cannot be loaded.
+    """
     from ..simulation.compiled import build_library
 
-    gen = ca.CodeGenerator(f"uv_{function.name()}", {"with_header": False, "casadi_real": "double"})
-    gen.add(function)
-    source = str(gen.dump())
+    gen = ca.CodeGenerator(stem, {"with_header": False, "casadi_real": "double"})
+    for function in functions:
+        gen.add(function)
+    source = str(gen.dump()) + extra_source
+    names = [f.name() for f in functions]
 
     def build() -> Any:
-        path = build_library(source, f"uv_{function.name()}", _CFLAGS)
+        path = build_library(source, stem, cflags)
         try:
             lib = ctypes.CDLL(str(path))
         except OSError as exc:
             raise CompilationError(f"cannot load {path}: {exc}") from exc
-        fn = getattr(lib, function.name())
-        fn.restype = ctypes.c_int
-        work = getattr(lib, f"{function.name()}_work")
-        work.restype = ctypes.c_int
-        sizes = [ctypes.c_longlong() for _ in range(4)]
-        work(*[ctypes.byref(s) for s in sizes])
-        return lib, fn, tuple(int(s.value) for s in sizes)
+        sizes: dict[str, tuple[int, int, int, int]] = {}
+        for name in names:
+            fn = getattr(lib, name)
+            fn.restype = ctypes.c_int
+            work = getattr(lib, f"{name}_work")
+            work.restype = ctypes.c_int
+            out = [ctypes.c_longlong() for _ in range(4)]
+            work(*[ctypes.byref(v) for v in out])
+            n_arg, n_res, n_iw, n_w = (int(v.value) for v in out)
+            sizes[name] = (n_arg, n_res, n_iw, n_w)
+        return lib, sizes
 
-    return _LIBRARIES.get(hashlib.sha256(source.encode()).hexdigest(), build)
+    key = hashlib.sha256("\0".join([source, *cflags]).encode()).hexdigest()
+    return _LIBRARIES.get(key, build)

@@ -43,13 +43,14 @@ returned lies within the bounds.
 
 from __future__ import annotations
 
+import ctypes
 import time
 from dataclasses import dataclass, field
 from typing import Any
 
 import casadi as ca
 import numpy as np
-import scipy.linalg
+from scipy.linalg import lapack
 
 from ..caching import BoundedCache
 from ..errors import InputError
@@ -76,6 +77,7 @@ and thrust change per interval (1/N^2)."""
 METHODS = ("rti", "sqp")
 QP_SOLVERS = ("daqp", "qpoases")
 STATUS_OK = "ok"
+_POTRF, _POTRS = lapack.dpotrf, lapack.dpotrs
 GAP_RESEED = 1.0
 """A shooting gap (m, rad, m/s or rad/s over one interval) beyond which the iterate is
 no trajectory of the model any more (the real-time iteration diverged, e.g. between
@@ -273,34 +275,146 @@ class MpcStep:
         return self.status != STATUS_OK
 
 
-def _interval_function(model: VehicleModel, substeps: int) -> ca.Function:
-    """``mpc_interval(state, thrust, h, numbers) -> (next_state, A, B)``: ``substeps`` RK4 steps."""
+def _substep_function(model: VehicleModel) -> ca.Function:
+    """``mpc_substep(state, thrust, dt, numbers) -> (next_state, A, B)``: one RK4 step.
+
+    With its exact Jacobians ``A = d next_state / d state`` (12, 12) and
+    ``B = d next_state / d thrust`` (12, m).
+
+    The Jacobians are taken in reverse mode (12 adjoint sweeps rather than 16
+    forward ones): about 28 000 operations rather than 32 000.
+    """
     step = numbers_step(model, "rk4")
-    n_num = step.size1_in(3)
-    x = ca.SX.sym("state", 12)
-    u = ca.SX.sym("thrust", model.n_thrusters)
-    h = ca.SX.sym("h")
+    n_num, m = step.size1_in(3), model.n_thrusters
+    z = ca.SX.sym("state_thrust", 12 + m)
+    dt = ca.SX.sym("dt")
     numbers = ca.SX.sym("numbers", n_num)
-    xn = x
-    for _ in range(substeps):
-        xn = step(xn, u, h / substeps, numbers)[0]
-    a = ca.densify(ca.jacobian(xn, x))
-    b = ca.densify(ca.jacobian(xn, u))
-    xn, a, b = ca.cse([xn, a, b])
+    flow = ca.Function("mpc_substep_flow", [z, dt, numbers],
+                       [step(z[:12], z[12:], dt, numbers)[0]],
+                       ["state_thrust", "dt", "numbers"], ["next_state"],
+                       {"ad_weight": 1.0, "ad_weight_sp": 1.0})  # fmt: skip
+    x, u = ca.SX.sym("state", 12), ca.SX.sym("thrust", m)
+    zu = ca.vertcat(x, u)
+    xn = flow(zu, dt, numbers)
+    jac = ca.densify(flow.jacobian()(zu, dt, numbers, xn)[0])  # d next_state / d state_thrust
+    xn, a, b = ca.cse([xn, jac[:, :12], jac[:, 12:]])
+    return ca.Function("mpc_substep", [x, u, dt, numbers], [xn, a, b],
+                       ["state", "thrust", "dt", "numbers"], ["next_state", "A", "B"])  # fmt: skip
+
+
+def _interval_function(model: VehicleModel, substeps: int) -> ca.Function:
+    """``mpc_interval_<s>(state, thrust, h, numbers) -> (next_state, A, B)``: ``s`` RK4 steps.
+
+    The sub-step's Function (:func:`_substep_function`) is called ``s`` times
+    and its Jacobians chained, ``A = A_s ... A_1``, ``B = A_s (... B_1) + B_s``:
+    the C code holds one sub-step, whatever ``s``.
+    """
+    sub = _substep_function(model)
+    m, n_num = model.n_thrusters, sub.size1_in(3)
+    x, u = ca.MX.sym("state", 12), ca.MX.sym("thrust", m)
+    h, numbers = ca.MX.sym("h"), ca.MX.sym("numbers", n_num)
+    dt = h / substeps
+    xn, a, b = sub(x, u, dt, numbers)
+    for _ in range(substeps - 1):
+        xn, ak, bk = sub(xn, u, dt, numbers)
+        a, b = ca.mtimes(ak, a), ca.mtimes(ak, b) + bk
     return ca.Function(
         f"mpc_interval_{substeps}", [x, u, h, numbers], [xn, a, b],
         ["state", "thrust", "h", "numbers"], ["next_state", "A", "B"],
     )  # fmt: skip
 
 
-class IntervalKernel:
-    """The shooting map of every interval and its Jacobians, in one call.
+def _sweep_functions(m: int) -> list[ca.Function]:
+    """The stages of the condensing's two recursions, for ``m`` thrusters.
 
-    The interval Function is compiled to C once per model structure and
-    number of RK4 sub-steps (cached on disk, :mod:`uv_casadi.closedloop.kernel`)
-    and called interval by interval through ctypes on preallocated buffers;
-    where no compiler works (or ``compiled=False``), the interpreted
-    Function is mapped over the intervals.
+    * ``mpc_forward_stage(A, phi_c, d) -> phi_c_next``: ``A [Phi | c] + [0 | d]`` (12 x 13);
+    * ``mpc_forward_block(A, gamma) -> gamma_next``: ``A Gamma_kj`` (12 x m);
+    * ``mpc_backward(P, w, A, q, y) -> (P_prev, w_prev)``:
+      ``A' P A + diag(q)`` and ``q y + A' w``.
+    """
+    a = ca.SX.sym("A", 12, 12)
+    phic, d = ca.SX.sym("phi_c", 12, 13), ca.SX.sym("d", 12)
+    nxt = ca.mtimes(a, phic) + ca.horzcat(ca.SX.zeros(12, 12), d)
+    stage = ca.Function("mpc_forward_stage", [a, phic, d], [nxt], ["A", "phi_c", "d"],
+                        ["phi_c_next"])  # fmt: skip
+    g = ca.SX.sym("gamma", 12, m)
+    block = ca.Function("mpc_forward_block", [a, g], [ca.mtimes(a, g)], ["A", "gamma"],
+                        ["gamma_next"])  # fmt: skip
+    p, w = ca.SX.sym("P", 12, 12), ca.SX.sym("w", 12)
+    q, y = ca.SX.sym("q", 12), ca.SX.sym("y", 12)
+    p_prev = ca.mtimes(a.T, ca.mtimes(p, a)) + ca.diag(q)
+    back = ca.Function("mpc_backward", [p, w, a, q, y], [p_prev, q * y + ca.mtimes(a.T, w)],
+                       ["P", "w", "A", "q", "y"], ["P_prev", "w_prev"])  # fmt: skip
+    return [stage, block, back]
+
+
+_DRIVERS = r"""
+/* uv_casadi: loops over the functions above, their pointers shifted interval by interval;
+   arg, res, iw, w are work arrays as large as the largest function's (*_work). */
+int uv_mpc_intervals(casadi_int n, casadi_int m, const casadi_real* x, const casadi_real* u,
+                     const casadi_real* h, const casadi_real* numbers, casadi_real* next,
+                     casadi_real* a, casadi_real* b, const casadi_real** arg, casadi_real** res,
+                     casadi_int* iw, casadi_real* w) {
+  casadi_int k;
+  for (k = 0; k < n; ++k) {
+    arg[0] = x + 12 * k; arg[1] = u + m * k; arg[2] = h; arg[3] = numbers;
+    res[0] = next + 12 * k; res[1] = a + 144 * k; res[2] = b + 12 * m * k;
+    if (UV_INTERVAL(arg, res, iw, w, 0)) return 1;
+  }
+  return 0;
+}
+
+/* [Phi | c]_{k+1} = A_k [Phi | c]_k + [0 | d_k] (phic: n + 1 column-major 12 x 13 blocks,
+   the first set), Gamma_{k+1,j} = A_k Gamma_{k,j} for j < k and B_k for j = k (g: n + 1
+   stages of n column-major 12 x m blocks, zero on entry) */
+int uv_mpc_forward(casadi_int n, casadi_int m, const casadi_real* a, const casadi_real* b,
+                   const casadi_real* d, casadi_real* phic, casadi_real* g,
+                   const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w) {
+  casadi_int k, j, i;
+  casadi_int blk = 12 * m, stage = n * blk;
+  for (k = 0; k < n; ++k) {
+    arg[0] = a + 144 * k; arg[1] = phic + 156 * k; arg[2] = d + 12 * k;
+    res[0] = phic + 156 * (k + 1);
+    if (mpc_forward_stage(arg, res, iw, w, 0)) return 1;
+    for (j = 0; j < k; ++j) {
+      arg[0] = a + 144 * k; arg[1] = g + stage * k + blk * j;
+      res[0] = g + stage * (k + 1) + blk * j;
+      if (mpc_forward_block(arg, res, iw, w, 0)) return 1;
+    }
+    for (i = 0; i < blk; ++i) g[stage * (k + 1) + blk * k + i] = b[blk * k + i];
+  }
+  return 0;
+}
+
+/* P_{k-1} = A_k' P_k A_k + diag(q_{k-1}), w_{k-1} = q_{k-1} y_{k-1} + A_k' w_k, k = n-1..1,
+   from P_{n-1} and w_{n-1} as given (p: n column-major 12 x 12 blocks) */
+int uv_mpc_backward(casadi_int n, const casadi_real* a, const casadi_real* q,
+                    const casadi_real* y, casadi_real* p, casadi_real* wv,
+                    const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w) {
+  casadi_int k;
+  for (k = n - 1; k > 0; --k) {
+    arg[0] = p + 144 * k; arg[1] = wv + 12 * k; arg[2] = a + 144 * k;
+    arg[3] = q + 12 * (k - 1); arg[4] = y + 12 * (k - 1);
+    res[0] = p + 144 * (k - 1); res[1] = wv + 12 * (k - 1);
+    if (mpc_backward(arg, res, iw, w, 0)) return 1;
+  }
+  return 0;
+}
+"""
+"""C loops over the interval and sweep Functions (``UV_INTERVAL`` is the interval Function's
+name): one ctypes call per recursion instead of one per interval."""
+
+
+class IntervalKernel:
+    """The shooting map of every interval and its Jacobians, and the condensing's recursions.
+
+    The interval Function and the stages of the two recursions
+    (:func:`_sweep_functions`) are compiled to C once per model structure
+    and number of RK4 sub-steps (cached on disk,
+    :func:`uv_casadi.closedloop.kernel.load_library`) with a C loop over the
+    intervals for each, called once through ctypes; where no compiler works
+    (or ``compiled=False``), the interpreted interval Function is mapped over
+    the intervals and the recursions run in numpy.
 
     Parameters
     ----------
@@ -311,69 +425,111 @@ class IntervalKernel:
     """
 
     def __init__(self, function: ca.Function, compiled: bool | None = None) -> None:
-        import ctypes
         import warnings
 
-        from ..closedloop.kernel import _load, compile_disabled
+        from ..closedloop.kernel import compile_disabled, load_library
         from ..errors import CompilationError, CompilerWarning
 
         self.function = function
         self.m = function.size1_in(1)
         self.n_num = function.size1_in(3)
-        self._c: Any = None
+        self._lib: Any = None
         self._maps: dict[int, ca.Function] = {}
-        self._buffers: dict[int, Any] = {}
         want = (not compile_disabled()) if compiled is None else bool(compiled)
         if want:
+            funcs = [function, *_sweep_functions(self.m)]
+            name = function.name()
             try:
-                self._c = _load(function)
+                self._lib, sizes = load_library(
+                    funcs, f"uv_{name}", f"#define UV_INTERVAL {name}\n{_DRIVERS}"
+                )
             except CompilationError as exc:
                 warnings.warn(
-                    f"no C compiler could build {function.name()} ({exc}); "
+                    f"no C compiler could build {name} ({exc}); "
                     "using the interpreted CasADi function", CompilerWarning, stacklevel=3,
                 )  # fmt: skip
-        if self._c is not None:
-            n_arg, n_res, n_iw, n_w = self._c[2]
-            self._iw = (ctypes.c_longlong * max(n_iw, 1))()
-            self._w = (ctypes.c_double * max(n_w, 1))()
-            self._n_arg, self._n_res = max(n_arg, 4), max(n_res, 3)
+        if self._lib is not None:
+            n_arg, n_res, n_iw, n_w = (max(s[i] for s in sizes.values()) for i in range(4))
+            dbl_p = ctypes.POINTER(ctypes.c_double)
+            self._work = (
+                (dbl_p * max(n_arg, 5))(),
+                (dbl_p * max(n_res, 3))(),
+                (ctypes.c_longlong * max(n_iw, 1))(),
+                (ctypes.c_double * max(n_w, 1))(),
+            )
+            lib = self._lib
+            i, p = ctypes.c_longlong, ctypes.c_void_p  # pointers passed as addresses
+            for fn, args in ((lib.uv_mpc_intervals, [i, i] + [p] * 7),
+                             (lib.uv_mpc_forward, [i, i] + [p] * 5),
+                             (lib.uv_mpc_backward, [i] + [p] * 5)):  # fmt: skip
+                fn.restype = ctypes.c_int
+                fn.argtypes = [*args, p, p, p, p]
 
     @property
     def is_compiled(self) -> bool:
         """Whether the compiled C code is in use."""
-        return self._c is not None
+        return self._lib is not None
 
-    def _setup(self, N: int) -> Any:
-        import ctypes
+    def raw(
+        self, X: np.ndarray, U: np.ndarray, h: float, numbers: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """As :meth:`__call__` (compiled only), in the C layout: A (N, 144), B (N, 12 m).
 
-        if N in self._buffers:
-            return self._buffers[N]
-        m = self.m
-        X, U = np.zeros((N, 12)), np.zeros((N, m))
-        h, numbers = np.zeros(1), np.zeros(self.n_num)
-        nxt, A, B = np.zeros((N, 12)), np.zeros((N, 144)), np.zeros((N, 12 * m))
-        dbl = ctypes.c_double
-        dbl_p = ctypes.POINTER(dbl)
-        size = ctypes.sizeof(dbl)
+        Row ``k`` of A and B is the column-major matrix: A_k = A[k].reshape(12, 12).T.
+        """
+        N, m = X.shape[0], self.m
+        X = np.ascontiguousarray(X, dtype=float)
+        U = np.ascontiguousarray(U, dtype=float)
+        h_arr = np.array([float(h)])
+        numbers = np.ascontiguousarray(numbers, dtype=float)
+        nxt, A, B = np.empty((N, 12)), np.empty((N, 144)), np.empty((N, 12 * m))
+        if self._lib.uv_mpc_intervals(
+            N, m, *[a.ctypes.data for a in (X, U, h_arr, numbers, nxt, A, B)], *self._work
+        ):
+            raise RuntimeError(f"compiled {self.function.name()}: evaluation failed")
+        return nxt, A, B
 
-        def at(arr: np.ndarray, k: int, width: int) -> Any:
-            return ctypes.cast(arr.ctypes.data + k * width * size, dbl_p)
+    def forward(self, A: np.ndarray, B: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``[Phi | c]`` (N + 1, 13, 12) and Gamma (N + 1, N, m, 12) of :meth:`raw`'s A, B, gaps d.
 
-        calls = []
-        for k in range(N):
-            args = (dbl_p * self._n_arg)(at(X, k, 12), at(U, k, m), at(h, 0, 1),
-                                          at(numbers, 0, 0))  # fmt: skip
-            res = (dbl_p * self._n_res)(at(nxt, k, 12), at(A, k, 144), at(B, k, 12 * m))
-            calls.append((args, res))
-        self._buffers[N] = (X, U, h, numbers, nxt, A, B, calls)
-        return self._buffers[N]
+        Each (12,) row of both is a column: ``Phi[k] = phic[k, :12].T``,
+        ``c[k] = phic[k, 12]``, ``Gamma[k] = g[k].reshape(N m, 12).T``.
+        """
+        N, m = d.shape[0], self.m
+        phic = np.empty((N + 1, 13, 12))
+        phic[0, :12] = np.eye(12)
+        phic[0, 12] = 0.0
+        g = np.zeros((N + 1, N, m, 12))
+        A, B, d = (np.ascontiguousarray(v, dtype=float) for v in (A, B, d))
+        ptrs = [a.ctypes.data for a in (A, B, d, phic, g)]
+        if self._lib.uv_mpc_forward(N, self.m, *ptrs, *self._work):
+            raise RuntimeError("compiled mpc_forward: evaluation failed")
+        return phic, g
+
+    def backward(
+        self, A: np.ndarray, q: np.ndarray, y: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """P (N, 12, 12) and w (N, 12) of the backward sweep (A as :meth:`raw`'s; q, y (N, 12)).
+
+        P's blocks come column-major (transpose them; they are symmetric).
+        """
+        N = q.shape[0]
+        P = np.empty((N, 12, 12))
+        w_out = np.empty((N, 12))
+        P[N - 1] = np.diag(q[N - 1])
+        w_out[N - 1] = q[N - 1] * y[N - 1]
+        A, q, y = (np.ascontiguousarray(v, dtype=float) for v in (A, q, y))
+        ptrs = [a.ctypes.data for a in (A, q, y, P, w_out)]
+        if self._lib.uv_mpc_backward(N, *ptrs, *self._work):
+            raise RuntimeError("compiled mpc_backward: evaluation failed")
+        return P, w_out
 
     def __call__(
         self, X: np.ndarray, U: np.ndarray, h: float, numbers: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Next states (N, 12), A (N, 12, 12), B (N, 12, m) of states (N, 12), thrusts (N, m)."""
         N, m = X.shape[0], self.m
-        if self._c is None:
+        if self._lib is None:
             fn = self._maps.get(N)
             if fn is None:
                 fn = self._maps[N] = self.function.map("mpc_linearise", "serial", N,
@@ -382,18 +538,9 @@ class IntervalKernel:
             return (np.asarray(nxt).T,
                     np.asarray(A).reshape(12, N, 12).transpose(1, 0, 2),
                     np.asarray(B).reshape(12, N, m).transpose(1, 0, 2))  # fmt: skip
-        bX, bU, bh, bnum, nxt, A, B, calls = self._setup(N)
-        bX[:] = X
-        bU[:] = U
-        bh[0] = h
-        bnum[:] = numbers
-        fn = self._c[1]
-        iw, w = self._iw, self._w
-        for args, res in calls:
-            if fn(args, res, iw, w, 0):
-                raise RuntimeError(f"compiled {self.function.name()}: evaluation failed")
+        nxt, A, B = self.raw(X, U, h, numbers)
         # column-major blocks: A_k = A[k].reshape(12, 12, order="F")
-        return (nxt.copy(), A.reshape(N, 12, 12).transpose(0, 2, 1).copy(),
+        return (nxt, A.reshape(N, 12, 12).transpose(0, 2, 1).copy(),
                 B.reshape(N, m, 12).transpose(0, 2, 1).copy())  # fmt: skip
 
 
@@ -486,6 +633,7 @@ class NonlinearMPC:
         D = np.eye(n_u) - np.eye(n_u, k=-m)
         self._D = D
         self._DtD = D.T @ D
+        self._RS = self._r * np.eye(n_u) + self._s * self._DtD  # the Hessian's thrust terms
         n_rows = 0
         if opts.depth_window is not None:
             n_rows += N
@@ -541,11 +689,13 @@ class NonlinearMPC:
             _, U = self.reference.sample(grid, current)
             return np.zeros((grid.size, 12)), U  # states from the estimate at the feedback
         old = self._t + opts.interval * np.arange(opts.intervals + 1)
-        X = np.empty_like(self._X)
-        for j in range(12):
-            X[:, j] = np.interp(grid, old, self._X[:, j])
-        idx = np.clip(np.searchsorted(old, grid[:-1], side="right") - 1, 0, opts.intervals - 1)
-        U = self._U[idx]
+        # linear interpolation of every state at once (np.interp's formula, ends held)
+        j = np.clip(np.searchsorted(old, grid, side="right") - 1, 0, opts.intervals - 1)
+        slope = (self._X[j + 1] - self._X[j]) / (old[j + 1] - old[j])[:, None]
+        X = slope * (grid - old[j])[:, None] + self._X[j]
+        X[grid <= old[0]] = self._X[0]
+        X[grid >= old[-1]] = self._X[-1]
+        U = self._U[j[:-1]]
         return X, U
 
     def _simulate(self, x0: np.ndarray, U: np.ndarray, numbers: np.ndarray) -> np.ndarray:
@@ -579,7 +729,17 @@ class NonlinearMPC:
         carried as one (12, 13 + m N) array per stage: one product per interval.
         """
         N, m = self.options.intervals, self.n_thrusters
-        nxt, A, B = self._kernel(X[:-1], U, self.options.interval, numbers)
+        kern = self._kernel
+        if kern.is_compiled:  # the recursion in C; every array below a view of its blocks
+            nxt, A_raw, B_raw = kern.raw(X[:-1], U, self.options.interval, numbers)
+            d = nxt - X[1:]  # (N, 12): the shooting gaps
+            phic, g = kern.forward(A_raw, B_raw, d)
+            return {"A": A_raw.reshape(N, 12, 12).transpose(0, 2, 1), "A_raw": A_raw,
+                    "Bt": B_raw.reshape(N, m, 12), "d": d,
+                    "Phi": phic[:, :12].transpose(0, 2, 1), "c": phic[:, 12],
+                    "Gam": g.reshape(N + 1, N * m, 12).transpose(0, 2, 1),
+                    "gap": float(np.abs(d).max())}  # fmt: skip
+        nxt, A, B = kern(X[:-1], U, self.options.interval, numbers)
         d = nxt - X[1:]  # (N, 12): the shooting gaps
         S = np.zeros((N + 1, 12, 13 + m * N))
         S[0, :, :12] = np.eye(12)
@@ -590,8 +750,8 @@ class NonlinearMPC:
                 np.matmul(A[k], S[k, :, :width], out=S[k + 1, :, :width])
                 S[k + 1, :, 12] += d[k]
                 S[k + 1, :, width : width + m] = B[k]
-        return {"A": A, "B": B, "d": d, "Phi": S[:, :, :12], "c": S[:, :, 12],
-                "Gam": S[:, :, 13:], "gap": float(np.abs(d).max())}  # fmt: skip
+        return {"A": A, "Bt": B.transpose(0, 2, 1), "d": d, "Phi": S[:, :, :12],
+                "c": S[:, :, 12], "Gam": S[:, :, 13:], "gap": float(np.abs(d).max())}  # fmt: skip
 
     def prepare(self, t: float, current: Any = None, current_std: Any = None) -> None:
         """Preparation phase at control time ``t`` (s): shift, linearise, condense.
@@ -653,7 +813,7 @@ class NonlinearMPC:
             shift = ref_X[0, j] - unwrap_near(ref_X[0, j], X[0, j])
             ref_X[:, j] -= shift
         lin = self._linearise(X, U, numbers)
-        A, B, Phi, Gam = lin["A"], lin["B"], lin["Phi"], lin["Gam"]
+        A, Phi, Gam = lin["A"], lin["Phi"], lin["Gam"]
         Q = self._qbar.reshape(N, 12)  # stage k + 1's weights in row k
         y = X[1:] + lin["c"][1:] - ref_X[1:]  # (N, 12): the state residuals at e0 = 0, du = 0
         # backward: P_k = Q_k + A_k' P_{k+1} A_k (the cost-to-go of a state change at
@@ -662,33 +822,45 @@ class NonlinearMPC:
         # B_i' w_{i+1}, of d gradient / d e0 B_i' P_{i+1} Phi_{i+1}
         n_u = m * N
         # the backward sweep is the only sequential part: P_{i+1}, w_{i+1} for every i
-        P = np.empty((N, 12, 12))
-        w = np.empty((N, 12))
-        P[N - 1] = np.diag(Q[N - 1])
-        w[N - 1] = Q[N - 1] * y[N - 1]
-        for i in range(N - 1, 0, -1):
-            Ai = A[i]
-            Pn = Ai.T @ P[i] @ Ai
-            Pn.flat[::13] += Q[i - 1]
-            P[i - 1] = Pn
-            w[i - 1] = Q[i - 1] * y[i - 1] + Ai.T @ w[i]
-        Bt = B.transpose(0, 2, 1)  # (N, m, 12)
+        if self._kernel.is_compiled:
+            P, w = self._kernel.backward(lin["A_raw"], Q, y)
+            P = P.transpose(0, 2, 1)  # column-major blocks
+        else:
+            P = np.empty((N, 12, 12))
+            w = np.empty((N, 12))
+            P[N - 1] = np.diag(Q[N - 1])
+            w[N - 1] = Q[N - 1] * y[N - 1]
+            for i in range(N - 1, 0, -1):
+                Ai = A[i]
+                Pn = Ai.T @ P[i] @ Ai
+                Pn.flat[::13] += Q[i - 1]
+                P[i - 1] = Pn
+                w[i - 1] = Q[i - 1] * y[i - 1] + Ai.T @ w[i]
+        Bt = lin["Bt"]  # (N, m, 12)
         BtP = np.matmul(Bt, P)  # row blocks i: B_i' P_{i+1}
-        H = np.matmul(BtP, Gam[1:]).reshape(n_u, n_u)  # block-lower: Gam_{i+1} ends at i
+        L = np.matmul(BtP, Gam[1:]).reshape(n_u, n_u)  # block-lower: Gam_{i+1} ends at i
         g0 = np.matmul(Bt, w[:, :, None]).reshape(n_u)
         Gx = np.matmul(BtP, Phi[1:]).reshape(n_u, 12)
-        H = np.tril(H) + np.tril(H, -1).T
-        H += self._r * np.eye(n_u) + self._s * self._DtD
+        H = L + L.T  # the diagonal blocks doubled, and made symmetric by halving them
+        diag = np.arange(N)
+        Hv = H.reshape(N, m, N, m)
+        Hv[diag, :, diag, :] *= 0.5
+        H += self._RS
         u_bar = U.reshape(-1)
         b = np.zeros(n_u)
         b[:m] = self._u_prev
         g0 += self._r * (u_bar - ref_U.reshape(-1)) + self._s * (self._D.T @ (self._D @ u_bar - b))
-        try:
-            chol = scipy.linalg.cho_factor(H, lower=True, check_finite=False)
-            k0 = -scipy.linalg.cho_solve(chol, g0, check_finite=False)
-            K = -scipy.linalg.cho_solve(chol, Gx, check_finite=False)
-        except (np.linalg.LinAlgError, ValueError):
-            k0 = K = None
+        k0: np.ndarray | None = None
+        K: np.ndarray | None = None
+        if np.all(np.isfinite(H)):
+            chol, info = _POTRF(H, lower=1, clean=0)
+            if info == 0:
+                rhs = np.empty((n_u, 13), order="F")
+                rhs[:, 0] = g0
+                rhs[:, 1:] = Gx
+                sol, info = _POTRS(chol, rhs, lower=1)
+                if info == 0:
+                    k0, K = -sol[:, 0], -sol[:, 1:]
         rows: list[np.ndarray] = []
         lo: list[np.ndarray] = []
         hi: list[np.ndarray] = []

@@ -201,3 +201,70 @@ def test_bad_options_name_the_argument(kwargs: dict[str, Any], argument: str) ->
 def test_a_model_without_current_is_refused() -> None:
     with pytest.raises(InputError, match="current"):
         NonlinearMPC(build_model(terms="restoring"), Reference.hold([0, 0, 0, 0, 0, 0]))
+
+
+def test_chained_substeps_equal_the_jacobian_of_the_whole_interval(model: VehicleModel) -> None:
+    """The interval Function chains one sub-step's Jacobians (A = A2 A1, B = A2 B1 + B2):
+    the same as differentiating the two RK4 steps as one expression."""
+    import casadi as ca
+
+    from uv_casadi.control.mpc import _interval_function
+    from uv_casadi.simulation.integrators import numbers_step
+
+    euler = model.with_kinematics("euler")
+    step = numbers_step(euler, "rk4")
+    x, u = ca.SX.sym("x", 12), ca.SX.sym("u", 4)
+    h, p = ca.SX.sym("h"), ca.SX.sym("p", step.size1_in(3))
+    xn = step(step(x, u, h / 2, p)[0], u, h / 2, p)[0]
+    whole = ca.Function("whole", [x, u, h, p], [xn, ca.jacobian(xn, x), ca.jacobian(xn, u)])
+    rng = np.random.default_rng(3)
+    args = (0.3 * rng.standard_normal(12), 10 * rng.standard_normal(4), 0.2,
+            np.array(euler.numbers))  # fmt: skip
+    for a, b in zip(_interval_function(euler, 2)(*args), whole(*args), strict=True):
+        a, b = np.asarray(a), np.asarray(b)
+        assert np.allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
+
+
+def test_compiled_and_interpreted_condensing_agree(model: VehicleModel) -> None:
+    """The C recursions (one call each) and the numpy ones (no compiler) give the same
+    condensed problem, constraint rows (a depth window and an obstacle) included."""
+    kw: dict[str, Any] = {"intervals": 9, "depth_window": (-1.0, 3.0),
+                          "obstacles": [(2.0, 0.0, 0.0, 0.5)]}  # fmt: skip
+    ref = Reference.hold([1.0, 0.5, 0.2, 0.0, 0.0, 0.3])
+    fast = NonlinearMPC(model, ref, compiled=True, **kw)
+    if not fast._kernel.is_compiled:
+        pytest.skip("no C compiler")
+    slow = NonlinearMPC(model, ref, compiled=False, **kw)
+    assert not slow._kernel.is_compiled
+    rng = np.random.default_rng(1)
+    N, m = 9, fast.n_thrusters
+    X, U = 0.2 * rng.standard_normal((N + 1, 12)), 5 * rng.standard_normal((N, m))
+    ref_X, ref_U = 0.1 * rng.standard_normal((N + 1, 12)), rng.standard_normal((N, m))
+    numbers = np.array(fast.euler.numbers)
+    a = fast._condense(X, U, ref_X, ref_U, numbers)
+    b = slow._condense(X, U, ref_X, ref_U, numbers)
+    for key in ("H", "g0", "Gx", "k0", "K", "A", "A_x", "lba", "uba"):
+        scale = np.abs(b[key][np.isfinite(b[key])]).max()
+        assert np.allclose(a[key], b[key], rtol=1e-11, atol=1e-12 * scale), key
+    for key in ("A", "Bt", "d", "Phi", "c", "Gam"):
+        va, vb = a["lin"][key], b["lin"][key]
+        assert np.allclose(va, vb, rtol=1e-11, atol=1e-12 * np.abs(vb).max()), key
+    assert np.array_equal(a["H"], a["H"].T)
+
+
+def test_the_shifted_guess_interpolates_the_previous_solution(mpc: NonlinearMPC) -> None:
+    """The previous states on the new grid are np.interp's, column by column (ends held)."""
+    N, m = mpc.options.intervals, mpc.n_thrusters
+    rng = np.random.default_rng(2)
+    mpc._X, mpc._U, mpc._t = rng.standard_normal((N + 1, 12)), rng.standard_normal((N, m)), 1.0
+    try:
+        for t in (1.0, 1.07, 1.1, 1.0 + 2.5 * mpc.options.interval, 1.0 + 2 * N):
+            X, U = mpc._guess(t, np.zeros(3))
+            grid = t + mpc.options.interval * np.arange(N + 1)
+            old = 1.0 + mpc.options.interval * np.arange(N + 1)
+            want = np.column_stack([np.interp(grid, old, mpc._X[:, j]) for j in range(12)])
+            assert np.allclose(X, want, rtol=0, atol=1e-14)
+            k = np.clip(np.searchsorted(old, grid[:-1], side="right") - 1, 0, N - 1)
+            assert np.array_equal(U, mpc._U[k])
+    finally:
+        mpc.reset()
