@@ -25,6 +25,7 @@ from .reference import (
     DEFAULT_CURRENT_THRESHOLD,
     DEFAULT_TURN_RATE,
     Reference,
+    allowed_pose,
     heading_into_current,
     unwrap_near,
 )
@@ -44,6 +45,7 @@ __all__ = [
     "NonlinearMPC",
     "Reference",
     "TrackingLQR",
+    "allowed_pose",
     "attitude_error",
     "closed_loop",
     "draw_plant",

@@ -25,7 +25,13 @@ from ..ocp.result import PlanResult
 from ..simulation.results import Trajectory
 from ..validation import check_instance, check_number, check_vector
 
-__all__ = ["DEFAULT_CURRENT_THRESHOLD", "Reference", "heading_into_current", "unwrap_near"]
+__all__ = [
+    "DEFAULT_CURRENT_THRESHOLD",
+    "Reference",
+    "allowed_pose",
+    "heading_into_current",
+    "unwrap_near",
+]
 
 DEFAULT_CURRENT_THRESHOLD = 0.03
 """Horizontal current speed (m/s) above which a held heading faces into the current."""
@@ -45,6 +51,41 @@ def unwrap_near(angle: np.ndarray | float, near: np.ndarray | float) -> np.ndarr
 def heading_into_current(current: np.ndarray) -> float:
     """The yaw (rad) that faces into a current (NED, m/s): the nose up-stream."""
     return float(np.arctan2(-current[1], -current[0]))
+
+
+def allowed_pose(target: object, current: object, threshold: float = 0.0) -> np.ndarray:
+    """The pose a finless hull can hold at ``target``'s position in a true ``current``.
+
+    What a run is judged against (issue 19's "the heading the current
+    allows"): level (roll and pitch 0) and facing into the water
+    (:func:`heading_into_current`) where the current's horizontal speed
+    exceeds ``threshold``; the target's own attitude in still water.  Unlike
+    :meth:`Reference.held_pose`, which takes the controller's *estimate*, this
+    takes the water as it is, so a controller is not judged against its own
+    belief.
+
+    Parameters
+    ----------
+    target : 6 floats
+        [x, y, z, phi, theta, psi] (m, rad).
+    current : 3 floats
+        The true current (NED, m/s).
+    threshold : float, optional
+        Horizontal speed (m/s) from which the heading must face the current;
+        default 0: in any current, since no thruster of the hull can balance
+        the sideways push of water passing it at an angle.
+
+    Returns
+    -------
+    numpy.ndarray, shape (6,)
+    """
+    pose = check_vector("target", target, 6, unit="m, rad", what="[x, y, z, phi, theta, psi]")
+    c = check_vector("current", current, 3, unit="m/s", what="[north, east, down]")
+    limit = check_number("threshold", threshold, unit="m/s", non_negative=True)
+    if np.hypot(c[0], c[1]) > limit:
+        pose[3:5] = 0.0
+        pose[5] = heading_into_current(c)
+    return pose
 
 
 @dataclass(frozen=True)
