@@ -14,6 +14,9 @@ tried once more (Jupyter's messaging can lose a reply on a loaded machine,
 and then waits for ever); a second failure raises, and fails the build, as
 does a cell that raises, at once.
 
+Each run's time is printed as it ends, and at the end their sum and the wall
+time.
+
 ``python nbexec.py SOURCE TARGET`` executes one notebook (what each process runs).
 """
 
@@ -78,7 +81,8 @@ def kernel_environment() -> dict[str, str]:
     return env
 
 
-def _run_one(source: Path, copy: Path, wall_timeout: float, tries: int) -> str:
+def _run_one(source: Path, copy: Path, wall_timeout: float, tries: int) -> float:
+    """Execute one notebook (retried as the module docstring says); its run's time (s)."""
     for attempt in range(1, tries + 1):
         start = time.monotonic()
         # its own session, so that a stuck run is ended with its kernel
@@ -93,7 +97,9 @@ def _run_one(source: Path, copy: Path, wall_timeout: float, tries: int) -> str:
         try:
             output, _ = proc.communicate(timeout=wall_timeout)
             if proc.returncode == 0:
-                return f"{source.name}: executed in {time.monotonic() - start:.1f} s"
+                seconds = time.monotonic() - start
+                print(f"{source.name}: executed in {seconds:.1f} s", flush=True)
+                return seconds
             reason = "\n".join(_ANSI.sub("", output).strip().splitlines()[-20:])
             if proc.returncode == CELL_RAISED:  # the notebook's own error: no second try
                 raise RuntimeError(f"notebook {source.name}: a cell raised:\n{reason}")
@@ -119,10 +125,13 @@ def execute_notebooks(
     todo = [s for s in sources if not is_current(s, folder / s.name)]
     if not todo:
         return
+    start = time.monotonic()
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         futures = [pool.submit(_run_one, s, folder / s.name, wall_timeout, tries) for s in todo]
-        for future in futures:
-            print(future.result(), flush=True)
+        total = sum(future.result() for future in futures)
+    # the sum of the runs' times is what issue 14 bounds (two minutes in CI)
+    print(f"{len(todo)} notebook(s): {total:.1f} s in all, {time.monotonic() - start:.1f} s "
+          f"of wall time ({jobs} at a time)", flush=True)  # fmt: skip
 
 
 def _execute(source: Path, copy: Path) -> None:
