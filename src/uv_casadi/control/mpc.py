@@ -78,6 +78,10 @@ METHODS = ("rti", "sqp")
 QP_SOLVERS = ("daqp", "qpoases")
 STATUS_OK = "ok"
 _POTRF, _POTRS = lapack.dpotrf, lapack.dpotrs
+QP_REGULARISATION = 1e-12
+"""Where the condensed Hessian is not positive definite in floating point and the QP
+solver fails on it, the QP is solved again with this times its largest diagonal entry
+added to the diagonal."""
 GAP_RESEED = 1.0
 """A shooting gap (m, rad, m/s or rad/s over one interval) beyond which the iterate is
 no trajectory of the model any more (the real-time iteration diverged, e.g. between
@@ -330,7 +334,10 @@ def _sweep_functions(m: int) -> list[ca.Function]:
     * ``mpc_forward_stage(A, phi_c, d) -> phi_c_next``: ``A [Phi | c] + [0 | d]`` (12 x 13);
     * ``mpc_forward_block(A, gamma) -> gamma_next``: ``A Gamma_kj`` (12 x m);
     * ``mpc_backward(P, w, A, q, y) -> (P_prev, w_prev)``:
-      ``A' P A + diag(q)`` and ``q y + A' w``.
+      ``A' P A + diag(q)`` and ``q y + A' w``;
+    * ``mpc_condensed_rows(B, P, w, Phi) -> (BtP, g, Gx)``: ``B' P``, ``B' w``
+      and ``B' P Phi`` (a row block of the gradient and of its coupling to e0);
+    * ``mpc_hessian_block(BtP, gamma) -> H_block``: ``B_i' P_{i+1} Gamma_{i+1,j}``.
     """
     a = ca.SX.sym("A", 12, 12)
     phic, d = ca.SX.sym("phi_c", 12, 13), ca.SX.sym("d", 12)
@@ -345,7 +352,16 @@ def _sweep_functions(m: int) -> list[ca.Function]:
     p_prev = ca.mtimes(a.T, ca.mtimes(p, a)) + ca.diag(q)
     back = ca.Function("mpc_backward", [p, w, a, q, y], [p_prev, q * y + ca.mtimes(a.T, w)],
                        ["P", "w", "A", "q", "y"], ["P_prev", "w_prev"])  # fmt: skip
-    return [stage, block, back]
+    bm = ca.SX.sym("B", 12, m)
+    phi = ca.SX.sym("Phi", 12, 12)
+    btp = ca.mtimes(bm.T, p)
+    rows = ca.Function("mpc_condensed_rows", [bm, p, w, phi],
+                       [btp, ca.mtimes(bm.T, w), ca.mtimes(btp, phi)],
+                       ["B", "P", "w", "Phi"], ["BtP", "g", "Gx"])  # fmt: skip
+    btp_in = ca.SX.sym("BtP", m, 12)
+    hblock = ca.Function("mpc_hessian_block", [btp_in, g], [ca.mtimes(btp_in, g)],
+                         ["BtP", "gamma"], ["H_block"])  # fmt: skip
+    return [stage, block, back, rows, hblock]
 
 
 _DRIVERS = r"""
@@ -400,6 +416,45 @@ int uv_mpc_backward(casadi_int n, const casadi_real* a, const casadi_real* q,
   }
   return 0;
 }
+
+/* The condensed Hessian h (n m x n m, both triangles; the diagonal blocks symmetrised)
+   and rhs (n m x 13, column-major): B_i' w_{i+1} in column 0, B_i' P_{i+1} Phi_{i+1} in
+   columns 1-12; p and wv as uv_mpc_backward's, phic and g as uv_mpc_forward's; tmp holds
+   m (25 + m) numbers */
+int uv_mpc_condensed(casadi_int n, casadi_int m, const casadi_real* b, const casadi_real* p,
+                     const casadi_real* wv, const casadi_real* phic, const casadi_real* g,
+                     casadi_real* h, casadi_real* rhs, casadi_real* tmp,
+                     const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w) {
+  casadi_int i, j, r, c;
+  casadi_int nu = n * m, blk = 12 * m, stage = n * blk;
+  casadi_real *btp = tmp, *gi = tmp + blk, *gx = gi + m, *hij = gx + blk;
+  for (i = 0; i < n; ++i) {
+    arg[0] = b + blk * i; arg[1] = p + 144 * i; arg[2] = wv + 12 * i;
+    arg[3] = phic + 156 * (i + 1);
+    res[0] = btp; res[1] = gi; res[2] = gx;
+    if (mpc_condensed_rows(arg, res, iw, w, 0)) return 1;
+    for (r = 0; r < m; ++r) {
+      rhs[i * m + r] = gi[r];
+      for (c = 0; c < 12; ++c) rhs[(c + 1) * nu + i * m + r] = gx[c * m + r];
+    }
+    for (j = 0; j <= i; ++j) {
+      arg[0] = btp; arg[1] = g + stage * (i + 1) + blk * j;
+      res[0] = hij;
+      if (mpc_hessian_block(arg, res, iw, w, 0)) return 1;
+      for (r = 0; r < m; ++r) {
+        for (c = 0; c < m; ++c) {
+          if (j < i) {
+            h[(i * m + r) * nu + j * m + c] = hij[c * m + r];
+            h[(j * m + c) * nu + i * m + r] = hij[c * m + r];
+          } else {
+            h[(i * m + r) * nu + i * m + c] = 0.5 * (hij[c * m + r] + hij[r * m + c]);
+          }
+        }
+      }
+    }
+  }
+  return 0;
+}
 """
 """C loops over the interval and sweep Functions (``UV_INTERVAL`` is the interval Function's
 name): one ctypes call per recursion instead of one per interval."""
@@ -450,18 +505,13 @@ class IntervalKernel:
                 )  # fmt: skip
         if self._lib is not None:
             n_arg, n_res, n_iw, n_w = (max(s[i] for s in sizes.values()) for i in range(4))
-            dbl_p = ctypes.POINTER(ctypes.c_double)
-            self._work = (
-                (dbl_p * max(n_arg, 5))(),
-                (dbl_p * max(n_res, 3))(),
-                (ctypes.c_longlong * max(n_iw, 1))(),
-                (ctypes.c_double * max(n_w, 1))(),
-            )
+            self._sizes = (max(n_arg, 5), max(n_res, 3), max(n_iw, 1), max(n_w, 1))
             lib = self._lib
             i, p = ctypes.c_longlong, ctypes.c_void_p  # pointers passed as addresses
             for fn, args in ((lib.uv_mpc_intervals, [i, i] + [p] * 7),
                              (lib.uv_mpc_forward, [i, i] + [p] * 5),
-                             (lib.uv_mpc_backward, [i] + [p] * 5)):  # fmt: skip
+                             (lib.uv_mpc_backward, [i] + [p] * 5),
+                             (lib.uv_mpc_condensed, [i, i] + [p] * 8)):  # fmt: skip
                 fn.restype = ctypes.c_int
                 fn.argtypes = [*args, p, p, p, p]
 
@@ -469,6 +519,14 @@ class IntervalKernel:
     def is_compiled(self) -> bool:
         """Whether the compiled C code is in use."""
         return self._lib is not None
+
+    def _scratch(self) -> tuple[list[np.ndarray], list[int]]:
+        """The C functions' work arrays (arg, res, iw, w), a call's own: the kernel is
+        shared by every controller of a process, and ctypes releases the GIL."""
+        n_arg, n_res, n_iw, n_w = self._sizes
+        bufs = [np.empty(n_arg, np.uint64), np.empty(n_res, np.uint64),
+                np.empty(n_iw, np.int64), np.empty(n_w)]  # fmt: skip
+        return bufs, [b.ctypes.data for b in bufs]
 
     def raw(
         self, X: np.ndarray, U: np.ndarray, h: float, numbers: np.ndarray
@@ -483,8 +541,9 @@ class IntervalKernel:
         h_arr = np.array([float(h)])
         numbers = np.ascontiguousarray(numbers, dtype=float)
         nxt, A, B = np.empty((N, 12)), np.empty((N, 144)), np.empty((N, 12 * m))
+        _bufs, work = self._scratch()
         if self._lib.uv_mpc_intervals(
-            N, m, *[a.ctypes.data for a in (X, U, h_arr, numbers, nxt, A, B)], *self._work
+            N, m, *[a.ctypes.data for a in (X, U, h_arr, numbers, nxt, A, B)], *work
         ):
             raise RuntimeError(f"compiled {self.function.name()}: evaluation failed")
         return nxt, A, B
@@ -502,7 +561,8 @@ class IntervalKernel:
         g = np.zeros((N + 1, N, m, 12))
         A, B, d = (np.ascontiguousarray(v, dtype=float) for v in (A, B, d))
         ptrs = [a.ctypes.data for a in (A, B, d, phic, g)]
-        if self._lib.uv_mpc_forward(N, self.m, *ptrs, *self._work):
+        _bufs, work = self._scratch()
+        if self._lib.uv_mpc_forward(N, self.m, *ptrs, *work):
             raise RuntimeError("compiled mpc_forward: evaluation failed")
         return phic, g
 
@@ -520,9 +580,31 @@ class IntervalKernel:
         w_out[N - 1] = q[N - 1] * y[N - 1]
         A, q, y = (np.ascontiguousarray(v, dtype=float) for v in (A, q, y))
         ptrs = [a.ctypes.data for a in (A, q, y, P, w_out)]
-        if self._lib.uv_mpc_backward(N, *ptrs, *self._work):
+        _bufs, work = self._scratch()
+        if self._lib.uv_mpc_backward(N, *ptrs, *work):
             raise RuntimeError("compiled mpc_backward: evaluation failed")
         return P, w_out
+
+    def condensed(
+        self, B: np.ndarray, P: np.ndarray, w: np.ndarray, phic: np.ndarray, g: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The condensed Hessian's products (N m, N m) and ``[g0 | Gx]`` (N m, 13), Fortran order.
+
+        ``H[i, j] = B_i' P_{i+1} Gamma_{i+1, j}`` (block ``j <= i``, mirrored),
+        ``g0[i] = B_i' w_{i+1}``, ``Gx[i] = B_i' P_{i+1} Phi_{i+1}``; B as
+        :meth:`raw`'s, P, w as :meth:`backward`'s, phic and g as :meth:`forward`'s.
+        """
+        N, m = w.shape[0], self.m
+        n_u = N * m
+        H = np.empty((n_u, n_u))
+        rhs = np.empty((n_u, 13), order="F")
+        tmp = np.empty(m * (25 + m))
+        B, P, w, phic, g = (np.ascontiguousarray(v, dtype=float) for v in (B, P, w, phic, g))
+        ptrs = [a.ctypes.data for a in (B, P, w, phic, g, H, rhs, tmp)]
+        _bufs, work = self._scratch()
+        if self._lib.uv_mpc_condensed(N, m, *ptrs, *work):
+            raise RuntimeError("compiled mpc_condensed: evaluation failed")
+        return H, rhs
 
     def __call__(
         self, X: np.ndarray, U: np.ndarray, h: float, numbers: np.ndarray
@@ -634,6 +716,9 @@ class NonlinearMPC:
         self._D = D
         self._DtD = D.T @ D
         self._RS = self._r * np.eye(n_u) + self._s * self._DtD  # the Hessian's thrust terms
+        self._eye = np.eye(n_u)
+        self._lbx_all = np.tile(self.thrust_min, N)
+        self._ubx_all = np.tile(self.thrust_max, N)
         n_rows = 0
         if opts.depth_window is not None:
             n_rows += N
@@ -735,7 +820,7 @@ class NonlinearMPC:
             d = nxt - X[1:]  # (N, 12): the shooting gaps
             phic, g = kern.forward(A_raw, B_raw, d)
             return {"A": A_raw.reshape(N, 12, 12).transpose(0, 2, 1), "A_raw": A_raw,
-                    "Bt": B_raw.reshape(N, m, 12), "d": d,
+                    "B_raw": B_raw, "phic": phic, "g": g, "Bt": B_raw.reshape(N, m, 12), "d": d,
                     "Phi": phic[:, :12].transpose(0, 2, 1), "c": phic[:, 12],
                     "Gam": g.reshape(N + 1, N * m, 12).transpose(0, 2, 1),
                     "gap": float(np.abs(d).max())}  # fmt: skip
@@ -822,9 +907,9 @@ class NonlinearMPC:
         # B_i' w_{i+1}, of d gradient / d e0 B_i' P_{i+1} Phi_{i+1}
         n_u = m * N
         # the backward sweep is the only sequential part: P_{i+1}, w_{i+1} for every i
-        if self._kernel.is_compiled:
+        if self._kernel.is_compiled:  # in C: the sweep, then the products of every block
             P, w = self._kernel.backward(lin["A_raw"], Q, y)
-            P = P.transpose(0, 2, 1)  # column-major blocks
+            H, rhs = self._kernel.condensed(lin["B_raw"], P, w, lin["phic"], lin["g"])
         else:
             P = np.empty((N, 12, 12))
             w = np.empty((N, 12))
@@ -836,28 +921,28 @@ class NonlinearMPC:
                 Pn.flat[::13] += Q[i - 1]
                 P[i - 1] = Pn
                 w[i - 1] = Q[i - 1] * y[i - 1] + Ai.T @ w[i]
-        Bt = lin["Bt"]  # (N, m, 12)
-        BtP = np.matmul(Bt, P)  # row blocks i: B_i' P_{i+1}
-        L = np.matmul(BtP, Gam[1:]).reshape(n_u, n_u)  # block-lower: Gam_{i+1} ends at i
-        g0 = np.matmul(Bt, w[:, :, None]).reshape(n_u)
-        Gx = np.matmul(BtP, Phi[1:]).reshape(n_u, 12)
-        H = L + L.T  # the diagonal blocks doubled, and made symmetric by halving them
-        diag = np.arange(N)
-        Hv = H.reshape(N, m, N, m)
-        Hv[diag, :, diag, :] *= 0.5
+            Bt = lin["Bt"]  # (N, m, 12)
+            BtP = np.matmul(Bt, P)  # row blocks i: B_i' P_{i+1}
+            L = np.matmul(BtP, Gam[1:]).reshape(n_u, n_u)  # block-lower: Gam_{i+1} ends at i
+            rhs = np.empty((n_u, 13), order="F")  # [g0 | Gx]
+            rhs[:, 0] = np.matmul(Bt, w[:, :, None]).reshape(n_u)
+            rhs[:, 1:] = np.matmul(BtP, Phi[1:]).reshape(n_u, 12)
+            H = L + L.T  # the diagonal blocks doubled, and made symmetric by halving them
+            diag = np.arange(N)
+            Hv = H.reshape(N, m, N, m)
+            Hv[diag, :, diag, :] *= 0.5
         H += self._RS
+        g0, Gx = rhs[:, 0], rhs[:, 1:]
         u_bar = U.reshape(-1)
         b = np.zeros(n_u)
         b[:m] = self._u_prev
         g0 += self._r * (u_bar - ref_U.reshape(-1)) + self._s * (self._D.T @ (self._D @ u_bar - b))
         k0: np.ndarray | None = None
         K: np.ndarray | None = None
-        if np.all(np.isfinite(H)):
+        finite = bool(np.isfinite(H).all() and np.isfinite(g0).all())
+        if finite:
             chol, info = _POTRF(H, lower=1, clean=0)
             if info == 0:
-                rhs = np.empty((n_u, 13), order="F")
-                rhs[:, 0] = g0
-                rhs[:, 1:] = Gx
                 sol, info = _POTRS(chol, rhs, lower=1)
                 if info == 0:
                     k0, K = -sol[:, 0], -sol[:, 1:]
@@ -891,7 +976,7 @@ class NonlinearMPC:
             hi.append(np.full(N, np.inf))
         A_rows = np.vstack(rows) if rows else np.zeros((0, m * N))
         return {
-            "H": H, "g0": g0, "Gx": Gx, "k0": k0, "K": K, "lin": lin,
+            "H": H, "g0": g0, "Gx": Gx, "k0": k0, "K": K, "lin": lin, "finite": finite,
             "A": A_rows, "A_x": np.vstack(rows_x) if rows_x else np.zeros((0, 12)),
             "lba": np.concatenate(lo) if lo else np.zeros(0),
             "uba": np.concatenate(hi) if hi else np.zeros(0),
@@ -901,9 +986,9 @@ class NonlinearMPC:
     def _qp_step(self, cond: dict[str, Any], U: np.ndarray, e0: np.ndarray) -> tuple[Any, bool]:
         m = self.n_thrusters
         u_bar = U.reshape(-1)
-        lbx = np.tile(self.thrust_min, self.options.intervals) - u_bar
-        ubx = np.tile(self.thrust_max, self.options.intervals) - u_bar
-        if not (np.all(np.isfinite(cond["g0"])) and np.all(np.isfinite(cond["H"]))):
+        lbx = self._lbx_all - u_bar
+        ubx = self._ubx_all - u_bar
+        if not cond["finite"]:
             return np.zeros(m * self.options.intervals), False
         shift = cond["A_x"] @ e0
         if cond["k0"] is not None:  # the unconstrained minimiser, if it keeps every bound
@@ -921,6 +1006,15 @@ class NonlinearMPC:
         res = self._qp(h=cond["H"], g=g, a=cond["A"], lba=cond["lba"] - shift,
                        uba=cond["uba"] - shift, lbx=lbx, ubx=ubx)  # fmt: skip
         ok = bool(self._qp.stats().get("success", False))
+        if not ok and cond["k0"] is None:
+            # H not positive definite in floating point: sensitivities grown to ~1e8 (a
+            # wild iterate of the line search) leave H at ~1e16 and its smallest
+            # eigenvalues rounding noise of either sign, and whether the QP solver copes
+            # is chance.  Again with the noise's scale on the diagonal (1e-12 of the largest).
+            H = cond["H"] + QP_REGULARISATION * np.abs(np.diag(cond["H"])).max() * self._eye
+            res = self._qp(h=H, g=g, a=cond["A"], lba=cond["lba"] - shift,
+                           uba=cond["uba"] - shift, lbx=lbx, ubx=ubx)  # fmt: skip
+            ok = bool(self._qp.stats().get("success", False))
         du = np.asarray(res["x"], dtype=float).reshape(-1)
         if not ok or not np.all(np.isfinite(du)):
             return np.zeros(m * self.options.intervals), False
@@ -961,9 +1055,6 @@ class NonlinearMPC:
             if not ok:
                 status = "qp_failed"
                 break
-            lin = cond["lin"]
-            dX = (np.einsum("kij,j->ki", lin["Phi"], e0) + np.einsum("kiu,u->ki", lin["Gam"], du)
-                  + lin["c"])  # fmt: skip
             if searching:  # damped: the states the thrusts give, the cost made to fall
                 du_mat = du.reshape(N, m)
                 alpha, accepted = 1.0, False
@@ -981,8 +1072,9 @@ class NonlinearMPC:
                 X, U, J = X_try, U_try, J_try
                 du = alpha * du
             else:
+                lin = cond["lin"]
                 U = U + du.reshape(N, m)
-                X = X + dX
+                X = X + (lin["Phi"] @ e0 + lin["Gam"] @ du + lin["c"])
             if float(np.abs(du).max(initial=0.0)) < opts.tolerance:
                 converged = True
                 break

@@ -268,3 +268,31 @@ def test_the_shifted_guess_interpolates_the_previous_solution(mpc: NonlinearMPC)
             assert np.array_equal(U, mpc._U[k])
     finally:
         mpc.reset()
+
+
+def test_a_hessian_indefinite_by_rounding_is_regularised_for_the_qp(mpc: NonlinearMPC) -> None:
+    """Sensitivities grown huge leave the condensed Hessian at ~1e16 with eigenvalues of
+    rounding noise below zero: no Cholesky, and a QP solver may refuse it.  The step is then
+    the QP's with 1e-12 of the largest diagonal entry added: within the bounds, and the
+    minimiser of that regularised problem."""
+    N, m = mpc.options.intervals, mpc.n_thrusters
+    n = N * m
+    rng = np.random.default_rng(4)
+    Qo, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    eig = np.full(n, 1.0)
+    eig[0], eig[1] = 1e16, -50.0  # -50: rounding noise on a 1e16 matrix
+    H = (Qo * eig) @ Qo.T
+    H = 0.5 * (H + H.T)
+    g = rng.standard_normal(n)
+    cond = {"finite": True, "k0": None, "K": None, "H": H, "g0": g, "Gx": np.zeros((n, 12)),
+            "A": np.zeros((0, n)), "A_x": np.zeros((0, 12)), "lba": np.zeros(0),
+            "uba": np.zeros(0)}  # fmt: skip
+    U = np.zeros((N, m))
+    du, ok = mpc._qp_step(cond, U, np.zeros(12))
+    assert ok
+    assert np.all(du >= mpc.thrust_min[0] - 1e-9) and np.all(du <= mpc.thrust_max[0] + 1e-9)
+    Hr = H + 1e-12 * np.abs(np.diag(H)).max() * np.eye(n)
+    assert np.all(np.linalg.eigvalsh(Hr) > 0)
+    free = (du > mpc.thrust_min[0] + 1e-6) & (du < mpc.thrust_max[0] - 1e-6)
+    grad = Hr @ du + g  # stationary in the free directions
+    assert np.abs(grad[free]).max() < 1e-6 * np.abs(Hr).max()
