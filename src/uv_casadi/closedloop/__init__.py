@@ -28,6 +28,7 @@ from .estimator import (
     DEFAULT_PROCESS_NOISE,
     NOISE_FLOOR,
     ExtendedKalmanFilter,
+    make_model_error,
     make_prediction,
 )
 from .plant import DEFAULT_DISTURBANCE, Plant, PlantSegment
@@ -70,6 +71,7 @@ __all__ = [
     "SensorSchedule",
     "SensorSuite",
     "load_sensors",
+    "make_model_error",
     "make_prediction",
     "measurement_model",
     "resolve_sensors",

@@ -20,7 +20,16 @@ Prediction
     ``P <- F P F^T + Q_d`` with the trapezoidal ``Q_d = (F Q_c F^T + Q_c)
     dt / 2`` of the continuous white noise ``Q_c = diag(0 (pose), a^2
     (nu, the process noise), q_c^2 (current))``.  Intervals longer than
-    ``max_step`` are cut into equal steps.
+    ``max_step`` are cut into equal steps.  With ``model_error = (e_h, e_t)``
+    the process noise grows with what the model is unsure of: ``a_i^2 +
+    (e_h |a_h,i| + e_t |a_t,i|)^2 T`` in each degree of freedom, where
+    ``a_h`` is the model's acceleration without thrust (restoring, damping,
+    lift, Coriolis, the current's drag) and ``a_t`` the thrust's, at the
+    estimate (``ekf_model_error``), and ``T`` (``model_error_time``) the
+    time over which such an error stays the same.  A model whose numbers are
+    20 % off is 20 % off in its forces, not by a constant: trusted at rest,
+    loose in a fast manoeuvre, where a constant noise would let the
+    current absorb the manoeuvre's model error.
 
 Update
     Each sensor at its own rate: the samples taken at one time are stacked
@@ -66,6 +75,7 @@ __all__ = [
     "DEFAULT_PROCESS_NOISE",
     "NOISE_FLOOR",
     "ExtendedKalmanFilter",
+    "make_model_error",
     "make_prediction",
 ]
 
@@ -91,6 +101,7 @@ CURRENT_STATE_NAMES: tuple[str, ...] = ("current_north", "current_east", "curren
 
 _PREDICTIONS: BoundedCache[ca.Function] = BoundedCache(8)
 _KERNELS: BoundedCache[FunctionKernel] = BoundedCache(8)
+_ERRORS: BoundedCache[ca.Function] = BoundedCache(8)
 
 
 def make_prediction(
@@ -147,6 +158,35 @@ def make_prediction(
     return fn
 
 
+def make_model_error(model: VehicleModel, n_current: int = 2) -> ca.Function:
+    """The accelerations whose relative error the filter's process noise covers.
+
+    ``ekf_model_error(state, thrust, numbers) -> (hydro, thrust_part)``: of
+    the model's (Euler twin's) body accelerations ``d nu / dt`` (6,) (m/s^2,
+    rad/s^2, eq. 8), the part without thrust (``hydro``: restoring, damping,
+    lift, Coriolis and the current's drag) and the thrust's own part; the
+    state and the numbers as for :func:`make_prediction`.
+    """
+    euler = model.with_kinematics("euler")
+    par = euler.parametric
+    n = 12 + n_current
+    s = ca.SX.sym("state", n)
+    f = ca.SX.sym("thrust", euler.n_thrusters)
+    numbers = par.derived.symbol
+    at = par.derived.slice_of("current").start
+    parts = [numbers[:at], s[12:n]]
+    if n_current < 3:
+        parts.append(numbers[at + n_current : at + 3])
+    parts.append(numbers[at + 3 :])
+    with_current = ca.vertcat(*parts)
+    free = par.dynamics_numbers(s[:12], ca.SX.zeros(euler.n_thrusters), with_current)[6:12]
+    full = par.dynamics_numbers(s[:12], f, with_current)[6:12]
+    return ca.Function(
+        "ekf_model_error", [s, f, numbers], [free, full - free],
+        ["state", "thrust", "numbers"], ["hydro", "thrust_part"],
+    )  # fmt: skip
+
+
 def _wrap(angle: np.ndarray) -> np.ndarray:
     return angle - 2 * np.pi * np.ceil((angle - np.pi) / (2 * np.pi))
 
@@ -170,6 +210,13 @@ class ExtendedKalmanFilter:
     current_noise : float, optional
         Random walk of each current component (m/s/sqrt(s)); default
         :data:`DEFAULT_CURRENT_NOISE`.
+    model_error : (float, float) or None, optional
+        Relative errors of the model's accelerations without thrust and of
+        its thrust's (e.g. ``(0.2, 0.2)`` for numbers known to 20 %): the
+        process noise grows with them (see the module docstring).  Default
+        ``None``: the constant ``process_noise`` alone.
+    model_error_time : float, optional
+        How long (s) such a model error stays the same; default 1.
     vertical_current : bool, optional
         Estimate the down component too (default ``False``: it stays at
         ``current0[2]``; a horizontal current is what a vehicle meets).
@@ -214,6 +261,8 @@ class ExtendedKalmanFilter:
         *,
         process_noise: Any = DEFAULT_PROCESS_NOISE,
         current_noise: float = DEFAULT_CURRENT_NOISE,
+        model_error: Any = None,
+        model_error_time: float = 1.0,
         vertical_current: bool = False,
         estimate0: Any = None,
         current0: Any = None,
@@ -227,6 +276,8 @@ class ExtendedKalmanFilter:
         self.sensors = sensors
         self.process_noise = process_noise
         self.current_noise = current_noise
+        self.model_error = model_error
+        self.model_error_time = model_error_time
         self.vertical_current = vertical_current
         self.estimate0 = estimate0
         self.current0 = current0
@@ -329,6 +380,15 @@ class ExtendedKalmanFilter:
         )
         self._numbers = np.array(euler.numbers, dtype=float)
         self._qc = np.concatenate([np.zeros(6), noise**2, np.full(nc, qc**2)])
+        self._error: tuple[Any, float, float] | None = None
+        if self.model_error is not None:
+            e_h, e_t = check_vector("model_error", self.model_error, 2, non_negative=True,
+                                    what="(hydrodynamic, thrust) relative errors")  # fmt: skip
+            span = check_number("model_error_time", self.model_error_time, unit="s",
+                                positive=True)  # fmt: skip
+            err = _ERRORS.get(key, lambda: make_model_error(euler, nc).expand())
+            self._error = (err, float(e_h), float(e_t))
+            self._error_span = span
         self._gate_probability = gate
         self._thresholds: dict[int, float] = {}
         self.sensors_ = suite
@@ -361,6 +421,8 @@ class ExtendedKalmanFilter:
         s, cov = self.state_, self.covariance_
         qc = self._qc
         for _ in range(count):
+            if self._error is not None:
+                qc = self._noise_at(s, thrust)
             s_next, jac = self._predict(s, thrust, h, self._numbers)
             fq = jac * qc
             cov = jac @ cov @ jac.T + 0.5 * h * (fq @ jac.T + np.diag(qc))
@@ -369,6 +431,16 @@ class ExtendedKalmanFilter:
         self.state_ = s
         self.covariance_ = 0.5 * (cov + cov.T)
         self.time_ += dt
+
+    def _noise_at(self, s: np.ndarray, thrust: np.ndarray) -> np.ndarray:
+        """The continuous process noise at the estimate ``s`` under ``thrust``."""
+        assert self._error is not None
+        fn, e_h, e_t = self._error
+        hydro, part = fn(s, thrust, self._numbers)
+        scale = e_h * np.abs(np.asarray(hydro).ravel()) + e_t * np.abs(np.asarray(part).ravel())
+        qc = self._qc.copy()
+        qc[6:12] += scale**2 * self._error_span
+        return qc
 
     def predict_to(self, thrust: Any, time: float) -> None:
         """Propagate to ``time`` (s), not before :attr:`time_` (a rounding's worth is forgiven).

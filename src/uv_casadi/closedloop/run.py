@@ -196,6 +196,12 @@ def run_closed_loop(
             "states": list(estimator.state_names),
             "process_noise": np.asarray(estimator.process_noise, dtype=float).tolist(),
             "current_noise": float(estimator.current_noise),
+            "model_error": (
+                None
+                if estimator.model_error is None
+                else np.asarray(estimator.model_error, dtype=float).tolist()
+            ),
+            "model_error_time": float(estimator.model_error_time),
             "gate": estimator.gate,
         },
         "wall_time_s": wall,

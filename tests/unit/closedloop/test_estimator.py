@@ -15,6 +15,7 @@ from uv_casadi.closedloop import (
     Measurement,
     Sensor,
     SensorSuite,
+    make_model_error,
     make_prediction,
 )
 from uv_casadi.closedloop.kernel import FunctionKernel
@@ -190,6 +191,9 @@ def test_vertical_current_adds_a_state(full_model: VehicleModel) -> None:
         ({}, {"max_step": 0.0}, "max_step"),
         ({}, {"max_rejections": 0}, "max_rejections"),
         ({}, {"vertical_current": 1}, "vertical_current"),
+        ({}, {"model_error": (0.2,)}, "model_error"),
+        ({}, {"model_error": (0.2, -0.1)}, "model_error"),
+        ({}, {"model_error": (0.2, 0.2), "model_error_time": 0.0}, "model_error_time"),
     ],
 )
 def test_bad_arguments_are_named_at_start(
@@ -229,3 +233,51 @@ def test_without_a_compiler_the_kernel_warns_and_interprets(
         kernel = FunctionKernel(fn, compiled=True)
     assert not kernel.is_compiled
     np.testing.assert_array_equal(kernel(np.array([1.0, 2.0]))[0], [2.0, 4.0])
+
+
+def test_model_error_splits_the_model_s_acceleration_into_hydrodynamics_and_thrust(
+    full_model: VehicleModel,
+) -> None:
+    """``hydro + thrust_part`` is the model's own d nu/dt (the other path: the Euler model of
+    a vehicle in that current); the thrust's part is linear in the thrust, the rest is not
+    touched by it; at rest, level, in still water with W = B, nothing but thrust acts."""
+    current = np.array([0.15, -0.25, 0.0])
+    fn = make_model_error(full_model, 2)
+    assert fn.name() == "ekf_model_error" and fn.name_out() == ["hydro", "thrust_part"]
+    numbers = full_model.with_kinematics("euler").numbers
+    s = np.concatenate([STATE, current[:2]])
+    hydro, part = (np.asarray(v).ravel() for v in fn(s, THRUST, numbers))
+    euler = build_model(full_model.params.replace(current=tuple(current)), "full", "euler")
+    np.testing.assert_allclose(hydro + part, euler.rhs(STATE, THRUST)[6:12], rtol=1e-12,
+                               atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(hydro, euler.rhs(STATE, np.zeros(4))[6:12], rtol=1e-12,
+                               atol=1e-12)  # fmt: skip
+    hydro2, part2 = (np.asarray(v).ravel() for v in fn(s, 2 * THRUST, numbers))
+    np.testing.assert_allclose(part2, 2 * part, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(hydro2, hydro, rtol=0, atol=0)
+    rest = np.zeros(14)
+    hydro0, _ = (np.asarray(v).ravel() for v in fn(rest, THRUST, numbers))
+    np.testing.assert_allclose(hydro0, 0.0, atol=1e-12)
+
+
+def test_model_error_loosens_the_filter_in_a_manoeuvre_and_not_at_rest(
+    full_model: VehicleModel,
+) -> None:
+    """At rest in still water with no thrust the model has nothing to be wrong about: the
+    prediction is the constant-noise filter's exactly.  Fast and turning under thrust, the
+    velocity covariance grows by the model's 20 % of its accelerations (in surge, where the
+    thrust and the drag are largest, by more than ten times the constant noise's share)."""
+    suite = SensorSuite.default()
+    rest = np.zeros(12)
+    fast = np.array([0.0, 0.0, 2.0, 0.0, 0.0, 0.3, 2.0, 0.1, 0.0, 0.0, 0.0, 0.3])
+    covs = {}
+    for name, state, thrust in (("rest", rest, np.zeros(4)), ("fast", fast, 3 * THRUST)):
+        for error in (None, (0.2, 0.2)):
+            ekf = started(full_model, suite, estimate0=state, initial_std=(0.01,) * 14,
+                          process_noise=(0.005,) * 3 + (0.002,) * 3, model_error=error)  # fmt: skip
+            ekf.predict(thrust, 0.1)
+            covs[name, error is None] = np.diag(ekf.covariance_)[6:12]
+    np.testing.assert_array_equal(covs["rest", False], covs["rest", True])
+    added = covs["fast", False] - covs["fast", True]  # what the model's error adds
+    assert np.all(added >= -1e-15)
+    assert added[0] > 10 * 0.005**2 * 0.1  # ten times the constant noise's share in surge
