@@ -13,11 +13,14 @@ from __future__ import annotations
 from .figures import plot_control
 from .loop import (
     KNOWN_START_STD,
+    MISMATCH_MODEL_ERROR,
+    MISMATCH_MODEL_ERROR_TIME,
     MISMATCH_PROCESS_NOISE,
     Controller,
     ControlResult,
     attitude_error,
     closed_loop,
+    default_estimator,
 )
 from .lqr import TrackingLQR
 from .mpc import DEFAULT_WEIGHTS, MpcOptions, MpcStep, NonlinearMPC
@@ -36,6 +39,8 @@ __all__ = [
     "DEFAULT_TURN_RATE",
     "DEFAULT_WEIGHTS",
     "KNOWN_START_STD",
+    "MISMATCH_MODEL_ERROR",
+    "MISMATCH_MODEL_ERROR_TIME",
     "MISMATCH_PROCESS_NOISE",
     "ControlResult",
     "Controller",
@@ -48,6 +53,7 @@ __all__ = [
     "allowed_pose",
     "attitude_error",
     "closed_loop",
+    "default_estimator",
     "draw_plant",
     "heading_into_current",
     "plot_control",

@@ -17,14 +17,15 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from ..closedloop.estimator import ExtendedKalmanFilter
+from ..closedloop.estimator import DEFAULT_PROCESS_NOISE, ExtendedKalmanFilter
 from ..closedloop.plant import Plant
 from ..closedloop.result import ClosedLoopResult
 from ..closedloop.run import run_closed_loop
 from ..closedloop.sensors import SensorSuite
 from ..errors import InputError
 from ..model.kinematics import rotation_matrices
-from ..validation import check_instance
+from ..model.vehicle import VehicleModel
+from ..validation import check_instance, check_state
 from .mpc import MpcStep
 from .reference import Reference
 
@@ -33,11 +34,14 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "KNOWN_START_STD",
+    "MISMATCH_MODEL_ERROR",
+    "MISMATCH_MODEL_ERROR_TIME",
     "MISMATCH_PROCESS_NOISE",
     "ControlResult",
     "Controller",
     "attitude_error",
     "closed_loop",
+    "default_estimator",
 ]
 
 KNOWN_START_STD: tuple[float, ...] = (0.05,) * 3 + (0.02,) * 3 + (0.02,) * 6 + (0.2, 0.2)
@@ -48,12 +52,21 @@ from a known state (a surveyed launch point, at rest), [x, y, z] (m), [phi, thet
 MISMATCH_PROCESS_NOISE: tuple[float, ...] = tuple(
     10 * v for v in (0.005, 0.005, 0.005, 0.002, 0.002, 0.002)
 )
-"""Process noise of :func:`closed_loop`'s default estimator: ten times the plant's calm-sea
-disturbance (:data:`~uv_casadi.closedloop.DEFAULT_DISTURBANCE`), for a controller's model
-whose numbers are 20 % off.  With the calm-sea value the filter trusts its wrong model,
-gates out the position fixes and, in a 0.2 m/s current, drifted 0.7 m from the truth
-(observed on ``draw_plant`` seed 3); with this one it stays within 0.15 m
-(``test_holds_in_a_current_with_the_default_sensors``)."""
+"""A constant process noise for a model 20 % off: ten times the plant's calm-sea
+disturbance.  :func:`closed_loop`'s default estimator was built with it until the
+filter's ``model_error`` (:data:`MISMATCH_MODEL_ERROR`) replaced it: a constant noise
+must be as large at rest as in the fastest manoeuvre, and in a manoeuvre the current
+still absorbs the model's error."""
+
+MISMATCH_MODEL_ERROR: tuple[float, float] = (0.2, 0.2)
+"""``model_error`` of :func:`closed_loop`'s default estimator
+(:class:`~uv_casadi.closedloop.ExtendedKalmanFilter`): its model's accelerations
+without thrust and its thrust's are taken to be 20 % off, the spread of
+:func:`~uv_casadi.control.draw_plant`'s plants, on top of the calm-sea process noise."""
+
+MISMATCH_MODEL_ERROR_TIME = 3.0
+"""``model_error_time`` (s) of :func:`closed_loop`'s default estimator: how long its
+model's error stays the same (a few seconds of a manoeuvre)."""
 
 
 class Controller(Protocol):
@@ -224,9 +237,7 @@ def closed_loop(
     sensors : SensorSuite, "default", "perfect", path or None, optional
         The sensors on board; default ``"default"``.
     estimator : ExtendedKalmanFilter, optional
-        Default an EKF on the controller's model with the sensors' noises,
-        started at the known initial state (:data:`KNOWN_START_STD`), its process
-        noise :data:`MISMATCH_PROCESS_NOISE`.
+        Default :func:`default_estimator` of the controller's model.
     t_final : float, optional
         Length of the run (s); default 40.
     period : float, optional
@@ -251,9 +262,7 @@ def closed_loop(
     if estimator is None:
         if model is None:
             raise InputError("estimator", "must be given for a controller without a model")
-        start = np.zeros(12) if x0 is None else np.asarray(x0, dtype=float)
-        estimator = ExtendedKalmanFilter(model, estimate0=start, initial_std=KNOWN_START_STD,
-                                         process_noise=MISMATCH_PROCESS_NOISE)  # fmt: skip
+        estimator = default_estimator(model, x0)
     controller.reset()
     steps: list[MpcStep] = []
     held: list[np.ndarray] = []
@@ -281,6 +290,41 @@ def closed_loop(
         iterations=np.array([s.iterations for s in steps], dtype=int),
         status=tuple(s.status for s in steps), held_pose=np.array(held),
         reference=controller.reference, controller=meta["controller"],
+    )  # fmt: skip
+
+
+def default_estimator(
+    model: VehicleModel, x0: Any = None, *, compiled: bool | None = None
+) -> ExtendedKalmanFilter:
+    """:func:`closed_loop`'s estimator: an EKF on the controller's model, for a plant unlike it.
+
+    Started at the known initial state (:data:`KNOWN_START_STD`), with the
+    sensors' own noises, the calm-sea process noise
+    (:data:`~uv_casadi.closedloop.DEFAULT_PROCESS_NOISE`) and on top of it the
+    model's error (:data:`MISMATCH_MODEL_ERROR`, :data:`MISMATCH_MODEL_ERROR_TIME`):
+    loose where the model's forces are large, trusted at rest, where the
+    current is all that is left to tell.
+
+    Parameters
+    ----------
+    model : VehicleModel
+        The controller's model (with the ``current`` term).
+    x0 : array (12,), optional
+        The known initial state; default at rest at the origin.
+    compiled : bool or None, optional
+        As :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`.
+
+    Returns
+    -------
+    ExtendedKalmanFilter
+        Not yet started (:func:`closed_loop` starts it with the sensors).
+    """
+    check_instance("model", model, VehicleModel, "build one with build_model")
+    start = np.zeros(12) if x0 is None else check_state("x0", x0)
+    return ExtendedKalmanFilter(
+        model, estimate0=start, initial_std=KNOWN_START_STD,
+        process_noise=DEFAULT_PROCESS_NOISE, model_error=MISMATCH_MODEL_ERROR,
+        model_error_time=MISMATCH_MODEL_ERROR_TIME, compiled=compiled,
     )  # fmt: skip
 
 

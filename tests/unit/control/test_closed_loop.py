@@ -23,6 +23,7 @@ from uv_casadi.control import (
     NonlinearMPC,
     Reference,
     TrackingLQR,
+    allowed_pose,
     closed_loop,
     draw_plant,
     heading_into_current,
@@ -59,28 +60,29 @@ def _run(model: VehicleModel, plan: PlanResult, plant: Plant, sensors: str, seed
 def test_holds_the_target_on_mismatched_plants_with_perfect_sensors(
     model: VehicleModel, plan: PlanResult, seed: int
 ) -> None:
-    """Within 0.05 m; the attitude within 2 deg (the issue asks 1: seeds 1-4 give 0.30, 0.09,
-    1.17 and 0.17 deg, seed 3's a pitch oscillation of 0.9 deg about -0.16)."""
+    """Within the issue's 0.05 m and 1 deg (closed_loop's default estimator, whose process
+    noise grows with its model's forces: with a constant one, seed 3 oscillated 0.9 deg in
+    pitch, 1.17 deg in all)."""
     plant, _ = draw_plant(model.params, seed, Mismatch(), disturbance=CALM)
     result = _run(model, plan, plant, "perfect", seed)
     pos, att = result.hold_error(30.0, TARGET)
-    assert pos < 0.06
-    assert math.degrees(att) < 2.0
+    assert pos < 0.05
+    assert math.degrees(att) < 1.0
     assert result.n_flagged == 0
     assert np.all(np.abs(result.thrust) <= 40.0)
 
 
-@pytest.mark.parametrize("seed", [1, 3])
+@pytest.mark.parametrize("seed", [1, 2, 3, 4])
 def test_holds_the_target_with_the_default_sensors_and_the_estimator(
     model: VehicleModel, plan: PlanResult, seed: int
 ) -> None:
-    """Depth, AHRS, gyro, DVL and a 1 m position fix at 1 Hz, through the EKF: within 0.2 m;
-    the attitude within 4 deg (the issue asks 3: seed 1 gives 3.4)."""
+    """Depth, AHRS, gyro, DVL and a 1 m position fix at 1 Hz, through the EKF: within the
+    issue's 0.2 m and 3 deg."""
     plant, _ = draw_plant(model.params, seed, Mismatch(), disturbance=CALM)
     result = _run(model, plan, plant, "default", seed)
     pos, att = result.hold_error(30.0, TARGET)
     assert pos < 0.2
-    assert math.degrees(att) < 4.0
+    assert math.degrees(att) < 3.0
 
 
 def test_holds_in_a_current_with_the_default_sensors(model: VehicleModel, plan: PlanResult) -> None:
@@ -99,18 +101,20 @@ def test_holds_position_facing_into_an_unknown_current(
     model: VehicleModel, plan: PlanResult, speed: float, direction_deg: float, seed: int
 ) -> None:
     """The water moves (unknown to the controller, estimated by the EKF): the hull holds its
-    position facing up-stream, the only heading at which its axial thrust can balance the drag."""
+    position within the issue's 0.05 m, level and facing up-stream (``allowed_pose`` of the
+    true current), the only heading at which its axial thrust can balance the drag."""
     heading = math.radians(direction_deg)
     current = (speed * math.cos(heading), speed * math.sin(heading), 0.0)
     plant, _ = draw_plant(model.params, seed, Mismatch(), disturbance=CALM)
     plant.current = current
     result = _run(model, plan, plant, "perfect", seed)
-    pos, _ = result.hold_error(30.0, TARGET)
-    assert pos < 0.06
+    pos, att = result.hold_error(30.0, allowed_pose(TARGET, current))
+    assert pos < 0.05
+    assert math.degrees(att) < 1.5  # level and facing it: 1.04 and 0.95 deg
     into = heading_into_current(np.array(current))
     yaw = result.truth[result.t >= 30.0, 5]
     off = np.abs((yaw - into + np.pi) % (2 * np.pi) - np.pi)
-    assert math.degrees(off.max()) < 10.0
+    assert math.degrees(off.max()) < 1.5
 
 
 def test_nmpc_beats_the_lqr_baseline_in_a_current(model: VehicleModel, plan: PlanResult) -> None:
