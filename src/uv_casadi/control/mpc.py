@@ -22,8 +22,8 @@ terms linear in the variables, so its Gauss-Newton Hessian is exact and
 constant; each iteration linearises the shooting map at the current
 iterate (one call of a compiled C function for all intervals: the next
 states and the exact Jacobians ``A_k``, ``B_k``), condenses the states out
-(``dx = Phi e_0 + Gamma du + c``) and solves the dense QP in the thrusts
-with a CasADi QP solver (DAQP by default).
+(``dx = Phi e_0 + Gamma du + c``; the recursions compiled too) and solves
+the dense QP in the thrusts with a CasADi QP solver (DAQP by default).
 
 * ``method="rti"``: the real-time iteration (Diehl's RTI, as in acados):
   one SQP iteration per control step, split into a **preparation** phase
@@ -524,7 +524,7 @@ class IntervalKernel:
         """The C functions' work arrays (arg, res, iw, w), a call's own: the kernel is
         shared by every controller of a process, and ctypes releases the GIL."""
         n_arg, n_res, n_iw, n_w = self._sizes
-        bufs = [np.empty(n_arg, np.uint64), np.empty(n_res, np.uint64),
+        bufs = [np.empty(n_arg, np.uintp), np.empty(n_res, np.uintp),
                 np.empty(n_iw, np.int64), np.empty(n_w)]  # fmt: skip
         return bufs, [b.ctypes.data for b in bufs]
 
