@@ -18,10 +18,15 @@ wall second, plant and estimator included).
 **Monte Carlo.** ``--runs`` random plants (drag, added mass, lift, CB height
 +-20 %, gains +-5 %, 0.1 s lag) in a horizontal current of up to 0.3 m/s from
 a uniform direction, unknown to the controller (seeded: run ``i`` draws
-with seed ``i``); each 40 s, errors over 30-40 s against the pose the
-controller holds (the target, its heading turned into the current it
-estimates where that exceeds three of its standard deviations).  A run succeeds within 0.05 m and 1
-deg with perfect sensors (0.2 m and 3 deg with ``--sensors default``).
+with seed ``i``); each 40 s, errors over 30-40 s against the pose the true
+current allows (:func:`uv_casadi.control.allowed_pose`: the target's position,
+level, facing into the water in any current).  A run succeeds within 0.05 m
+and 1 deg with perfect sensors (0.2 m and 3 deg with ``--sensors default``).
+For comparison the success against the pose the controller itself holds
+(the heading into the current it *estimates*) is printed too.  ``--oracle``
+gives the controller the true current instead of the estimator's (its
+heading into it in any current): what the controller does with the water
+known, the ceiling an estimator could reach.
 
 Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_mpc.py`` (``--quick``:
 fewer steps of the plain controller and 10 Monte Carlo runs; ``--runs N``;
@@ -49,6 +54,7 @@ from uv_casadi.control import (
     Mismatch,
     NonlinearMPC,
     Reference,
+    allowed_pose,
     closed_loop,
     draw_plant,
 )
@@ -163,36 +169,61 @@ def time_package(model: Any, plan: Any, method: str, t_final: float) -> dict[str
             "flagged": res.n_flagged}  # fmt: skip
 
 
-def monte_carlo(model: Any, plan: Any, runs: int, sensors: str) -> None:
+class KnownCurrent:
+    """A controller told the true current (``--oracle``), with no doubt about it."""
+
+    def __init__(self, inner: NonlinearMPC, current: np.ndarray) -> None:
+        self.inner, self.current = inner, np.asarray(current, dtype=float)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.inner, name)
+
+    def control(self, t: float, x_hat: Any, current: Any = None, current_std: Any = None) -> Any:
+        return self.inner.control(t, x_hat, self.current, np.zeros(3))
+
+
+def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = False) -> None:
     tol = (0.05, 1.0) if sensors == "perfect" else (0.2, 3.0)
     rows = []
     wall0 = time.perf_counter()
     for i in range(runs):
         plant, drawn = draw_plant(model.params, i, Mismatch(current_speed=0.3), disturbance=CALM)
-        mpc = NonlinearMPC(model, Reference.track(plan))
+        current = np.asarray(drawn["current"], dtype=float)
+        ref = Reference.track(plan, current_threshold=0.0 if oracle else 0.03)
+        mpc: Any = NonlinearMPC(model, ref)
+        if oracle:
+            mpc = KnownCurrent(mpc, current)
         res = closed_loop(mpc, plant, sensors=sensors, t_final=40.0, seed=i)
-        pos, att = res.hold_error(30.0)
-        speed = float(np.hypot(*drawn["current"][:2]))
-        rows.append((i, speed, pos, math.degrees(att), res.n_flagged))
-        deg = math.degrees(att)
-        print(f"  run {i:3d}: current {speed:.2f} m/s, hold {pos:.3f} m {deg:.2f} deg, "
-              f"flagged {res.n_flagged}", flush=True)  # fmt: skip
+        pos, att = res.hold_error(30.0, allowed_pose(TARGET, current))
+        _, att_held = res.hold_error(30.0)
+        speed = float(np.hypot(*current[:2]))
+        deg, deg_held = math.degrees(att), math.degrees(att_held)
+        rows.append((i, speed, pos, deg, res.n_flagged, deg_held))
+        print(f"  run {i:3d}: current {speed:.3f} m/s, hold {pos:.3f} m {deg:.2f} deg "
+              f"(from the held pose {deg_held:.2f} deg), flagged {res.n_flagged}",
+              flush=True)  # fmt: skip
     arr = np.array(rows)
     ok = (arr[:, 2] <= tol[0]) & (arr[:, 3] <= tol[1])
     ok_pos = arr[:, 2] <= tol[0]
-    print(f"\nMonte Carlo, {runs} plants, sensors {sensors}, {time.perf_counter() - wall0:.0f} s:")
+    ok_held = ok_pos & (arr[:, 5] <= tol[1])
+    who = "the true current told to the controller" if oracle else "the estimator's current"
+    print(f"\nMonte Carlo, {runs} plants, sensors {sensors}, {who}, "
+          f"{time.perf_counter() - wall0:.0f} s:")  # fmt: skip
     share = 100 * ok.mean()
-    print(f"  success (<= {tol[0]} m and {tol[1]} deg): {ok.sum()}/{runs} ({share:.0f} %)")
+    print(f"  success (<= {tol[0]} m and {tol[1]} deg from the allowed pose): {ok.sum()}/{runs} "
+          f"({share:.0f} %)")  # fmt: skip
     print(f"  position alone within {tol[0]} m: {ok_pos.sum()}/{runs}")
+    print(f"  within {tol[0]} m and {tol[1]} deg of the pose the controller held: "
+          f"{ok_held.sum()}/{runs}")  # fmt: skip
     print(
         f"  worst position {arr[:, 2].max():.3f} m (run {int(arr[arr[:, 2].argmax(), 0])}), "
         f"worst attitude {arr[:, 3].max():.2f} deg (run {int(arr[arr[:, 3].argmax(), 0])})"
     )
-    for lo, hi in ((0.0, 0.1), (0.1, 0.3)):
-        sel = (arr[:, 1] >= lo) & (arr[:, 1] < hi + 1e-12)
+    for lo, hi in ((0.0, 0.03), (0.03, 0.1), (0.1, 0.3)):
+        sel = (arr[:, 1] >= lo) & (arr[:, 1] < hi + 1e-12 * (hi == 0.3))
         if sel.any():
             print(
-                f"  current {lo:.1f}-{hi:.1f} m/s: {ok[sel].sum()}/{sel.sum()} succeed, "
+                f"  current {lo:.2f}-{hi:.2f} m/s: {ok[sel].sum()}/{sel.sum()} succeed, "
                 f"median {np.median(arr[sel, 2]):.3f} m {np.median(arr[sel, 3]):.2f} deg"
             )
     print(f"  flagged steps in all: {int(arr[:, 4].sum())}")
@@ -205,6 +236,8 @@ def main() -> None:
     ap.add_argument("--sensors", default="perfect")
     ap.add_argument("--skip-speed", action="store_true")
     ap.add_argument("--speed-only", action="store_true", help="no Monte Carlo (as --runs 0)")
+    ap.add_argument("--oracle", action="store_true",
+                    help="Monte Carlo with the true current told to the controller")  # fmt: skip
     args = ap.parse_args()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()  # fmt: skip
@@ -239,7 +272,7 @@ def main() -> None:
     if args.speed_only:
         runs = 0
     if runs:
-        monte_carlo(model, plan, runs, args.sensors)
+        monte_carlo(model, plan, runs, args.sensors, args.oracle)
 
 
 if __name__ == "__main__":
