@@ -55,7 +55,7 @@ from scipy.linalg import lapack
 from ..caching import BoundedCache
 from ..errors import InputError
 from ..model.vehicle import VehicleModel
-from ..simulation.integrators import numbers_step
+from ..simulation.integrators import RK4
 from ..validation import check_choice, check_instance, check_integer, check_number, check_vector
 from .reference import Reference, unwrap_near
 
@@ -283,25 +283,48 @@ def _substep_function(model: VehicleModel) -> ca.Function:
     """``mpc_substep(state, thrust, dt, numbers) -> (next_state, A, B)``: one RK4 step.
 
     With its exact Jacobians ``A = d next_state / d state`` (12, 12) and
-    ``B = d next_state / d thrust`` (12, m).
-
-    The Jacobians are taken in reverse mode (12 adjoint sweeps rather than 16
-    forward ones): about 28 000 operations rather than 32 000.
+    ``B = d next_state / d thrust`` (12, m), carried through the stages:
+    with ``J_i = d f / d (x, u)`` at stage ``i`` (the right-hand side's
+    Jacobian, 77 of its 144 state entries structurally non-zero), stage
+    ``i``'s sensitivity is ``J_i`` times its point's, as the RK4 sums make
+    it.  About 13 400 operations, where differentiating the step's
+    expression as a whole takes 27 700 (reverse mode) or 32 000 (forward).
+    The step is the one of :func:`uv_casadi.simulation.integrators.numbers_step`
+    (the same stages and sums, in the same order).
     """
-    step = numbers_step(model, "rk4")
-    n_num, m = step.size1_in(3), model.n_thrusters
-    z = ca.SX.sym("state_thrust", 12 + m)
-    dt = ca.SX.sym("dt")
-    numbers = ca.SX.sym("numbers", n_num)
-    flow = ca.Function("mpc_substep_flow", [z, dt, numbers],
-                       [step(z[:12], z[12:], dt, numbers)[0]],
-                       ["state_thrust", "dt", "numbers"], ["next_state"],
+    par = model.parametric
+    rhs = par.dynamics_numbers
+    n_num, m = rhs.size1_in(2), model.n_thrusters
+    xs, us, ps = ca.SX.sym("state", 12), ca.SX.sym("thrust", m), ca.SX.sym("numbers", n_num)
+    flow = ca.Function("mpc_rhs", [xs, us, ps], [rhs(xs, us, ps)],
+                       ["state", "thrust", "numbers"], ["state_dot"],
                        {"ad_weight": 1.0, "ad_weight_sp": 1.0})  # fmt: skip
+    jac = flow.jacobian()  # (state, thrust, numbers, out_state_dot) -> d/d state, d/d thrust, ..
     x, u = ca.SX.sym("state", 12), ca.SX.sym("thrust", m)
-    zu = ca.vertcat(x, u)
-    xn = flow(zu, dt, numbers)
-    jac = ca.densify(flow.jacobian()(zu, dt, numbers, xn)[0])  # d next_state / d state_thrust
-    xn, a, b = ca.cse([xn, jac[:, :12], jac[:, 12:]])
+    dt, numbers = ca.SX.sym("dt"), ca.SX.sym("numbers", n_num)
+    eye = ca.SX.eye(12)
+    stages: list[tuple[ca.SX, ca.SX, ca.SX]] = []  # k_i, d k_i / d x, d k_i / d u
+    for row in RK4.a:
+        xi, sx, su = x, eye, ca.SX.zeros(12, m)
+        for aij, (kj, ax, au) in zip(row, stages, strict=True):
+            if aij != 0.0:
+                xi = xi + dt * aij * kj
+                sx = sx + dt * aij * ax
+                su = su + dt * aij * au
+        k = flow(xi, u, numbers)
+        jx, ju = jac(xi, u, numbers, k)[:2]
+        stages.append((k, ca.mtimes(jx, sx), ca.mtimes(jx, su) + ju))
+    incr, ix, iu = ca.SX.zeros(12), ca.SX.zeros(12, 12), ca.SX.zeros(12, m)
+    for bi, (k, ax, au) in zip(RK4.b, stages, strict=True):
+        if bi != 0.0:
+            incr, ix, iu = incr + bi * k, ix + bi * ax, iu + bi * au
+    pre = x + dt * incr
+    xn = par.project_state(pre)
+    jp = ca.jacobian(par.project_state(xs), xs)  # the identity for Euler angles
+    jp = ca.substitute(jp, xs, pre)
+    a = ca.mtimes(jp, eye + dt * ix)
+    b = ca.mtimes(jp, dt * iu)
+    xn, a, b = ca.cse([xn, ca.densify(a), ca.densify(b)])
     return ca.Function("mpc_substep", [x, u, dt, numbers], [xn, a, b],
                        ["state", "thrust", "dt", "numbers"], ["next_state", "A", "B"])  # fmt: skip
 

@@ -225,6 +225,21 @@ def test_chained_substeps_equal_the_jacobian_of_the_whole_interval(model: Vehicl
         assert np.allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
 
 
+def test_the_substep_is_the_simulators_rk4_step_bit_for_bit(model: VehicleModel) -> None:
+    """The sub-step carries its Jacobians through the stages by hand: its next state is still
+    numbers_step's, the same stages summed in the same order."""
+    from uv_casadi.control.mpc import _substep_function
+    from uv_casadi.simulation.integrators import numbers_step
+
+    euler = model.with_kinematics("euler")
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        args = (0.5 * rng.standard_normal(12), 20 * rng.standard_normal(4), 0.1,
+                np.array(euler.numbers))  # fmt: skip
+        mine = np.asarray(_substep_function(euler)(*args)[0])
+        assert np.array_equal(mine, np.asarray(numbers_step(euler, "rk4")(*args)[0]))
+
+
 def test_compiled_and_interpreted_condensing_agree(model: VehicleModel) -> None:
     """The C recursions (one call each) and the numpy ones (no compiler) give the same
     condensed problem, constraint rows (a depth window and an obstacle) included."""
