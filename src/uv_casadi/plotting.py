@@ -76,7 +76,38 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], dpi: int = 110) -> No
             + (repr(suffix) if suffix else "none"),
         )
     with atomic_path(path, suffix=suffix) as tmp:
-        fig.savefig(tmp, format=fmt, dpi=dpi)
+        if fmt == "png":
+            Path(tmp).write_bytes(_png_bytes(fig, dpi))
+        else:
+            fig.savefig(tmp, format=fmt, dpi=dpi)
+
+
+def _png_bytes(fig: Figure, dpi: float) -> bytes:
+    """The figure as PNG at ``dpi``, drawn once.
+
+    ``savefig`` draws a figure with a layout engine twice: a dry run that lays
+    it out (measuring every tick label), then the drawing.  Drawn on an Agg
+    canvas directly, the layout runs at the start of the one drawing, with the
+    same renderer (its text measurements cached for the drawing): the same
+    pixels in some two thirds of the time.  The figure keeps its canvas and
+    resolution.
+    """
+    import io
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.image import imsave
+
+    old_canvas, old_dpi = fig.canvas, fig.dpi
+    try:
+        fig.dpi = dpi
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        buf = io.BytesIO()
+        imsave(buf, np.asarray(canvas.buffer_rgba()), format="png", dpi=dpi)
+        return buf.getvalue()
+    finally:
+        fig.dpi = old_dpi
+        fig.set_canvas(old_canvas)
 
 
 def _new_figure(figsize: tuple[float, float]) -> Figure:
@@ -95,7 +126,8 @@ def _show_figures_in_ipython() -> None:
     built without pyplot would show as ``<Figure size ... with 6 Axes>``, so the
     same formatter is registered here: ``print_figure``, in the formats and with
     the arguments of the ``InlineBackend`` configuration (PNG, tight bounding
-    box by default).  Nothing happens outside IPython (IPython is never
+    box by default, except on figures with constrained layout: see
+    :func:`_print_laid_out`).  Nothing happens outside IPython (IPython is never
     imported), nor when a formatter for figures is already there (the user's
     ``%matplotlib inline`` or ``%config InlineBackend.figure_formats`` win).
     The figures stay out of pyplot, so pyplot's own display (``flush_figures``)
@@ -141,7 +173,31 @@ def _show_figures_in_ipython() -> None:
     for fmt in sorted({aliases.get(f, f) for f in formats} & printers.keys()) or ["png"]:
         mime, printer = printers[fmt]
         if mime in formatters:
-            formatters[mime].for_type(Figure, printer)
+            formatters[mime].for_type(Figure, partial(_print_laid_out, printer, fmt, kwargs))
+
+
+def _print_laid_out(
+    printer: Callable[..., Any], fmt: str, kwargs: Mapping[str, Any], fig: Figure
+) -> Any:
+    """``printer(fig)``; a figure with constrained layout whole, and a PNG drawn once.
+
+    Constrained layout already keeps every label, title and legend inside the
+    figure, and the tight bounding box would measure the whole figure once
+    more before drawing it, to crop only the layout's own padding: such a
+    figure is shown whole, as :func:`save_figure` writes it, and as PNG (with
+    no other ``print_figure_kwargs`` configured) drawn once by
+    :func:`_png_bytes`.  Figures without a layout engine (the 3-D path alone,
+    an animation's still) keep the configured box.
+    """
+    import base64
+
+    from matplotlib.layout_engine import ConstrainedLayoutEngine
+
+    if not isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine):
+        return printer(fig)
+    if fmt == "png" and set(kwargs) <= {"bbox_inches"}:
+        return base64.b64encode(_png_bytes(fig, fig.dpi)).decode("ascii")
+    return printer(fig, bbox_inches=None)
 
 
 # -- angles ---------------------------------------------------------------------------
@@ -332,15 +388,22 @@ class PathAxes3D(Axes3D):
     """3-D axes of a path: before each draw, the tick labels that would overlap a label go.
 
     Where a side of the box is short on the screen, matplotlib's tick labels
-    run into the axis labels or into the tick labels of the next side.  Each
-    draw first draws the axes on a scratch raster of the same size, measures
-    the labels, and blanks each tick label that overlaps an axis label or a
-    tick label kept before it (the axis labels always stay).
+    run into the axis labels or into the tick labels of the next side.  A
+    draw whose view, limits, box or resolution differ from the last one's
+    first lays the axes out on a scratch renderer of the same size (nothing
+    rasterised), measures the labels, and blanks each tick label that
+    overlaps an axis label or a tick label kept before it (the axis labels
+    always stay).  A layout engine's dry run and the drawing after it share
+    one measurement.
     """
 
     _blanked_for: Any = None
 
     def draw(self, renderer: Any) -> None:
+        # the box as Axes3D.draw sets it first (its aspect), so that the key of a layout's
+        # dry run and of the drawing after it agree and the labels are measured once
+        locator = self.get_axes_locator()
+        self.apply_aspect(locator(self, renderer) if locator else None)
         # the same view, limits, size and resolution as the last draw: the same labels collide
         key = (self.get_w_lims(), self.elev, self.azim, self.roll, tuple(self.bbox.bounds),
                self.get_figure(root=True).dpi)  # fmt: skip
@@ -364,7 +427,10 @@ class PathAxes3D(Axes3D):
         fig = self.get_figure(root=True)
         assert fig is not None
         scratch = RendererAgg(int(fig.bbox.width) + 1, int(fig.bbox.height) + 1, fig.dpi)
-        super().draw(scratch)
+        # the labels placed and measured, nothing rasterised (RendererBase._draw_disabled: what
+        # matplotlib's own layout runs use)
+        with scratch._draw_disabled():  # type: ignore[attr-defined]
+            super().draw(scratch)
         kept = [a.label.get_window_extent(scratch) for a in axes if a.label.get_text()]
         for axis, fmt in zip(axes, formatters, strict=True):
             lo, hi = sorted(axis.get_view_interval())

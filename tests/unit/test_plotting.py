@@ -28,6 +28,7 @@ from uv_casadi.plotting import (
     plot_comparison,
     plot_plan,
     rotation_matrices,
+    save_figure,
 )
 
 ROUNDING = 1e-15
@@ -334,3 +335,61 @@ def test_the_estimate_figure_draws_a_turning_yaw_continuous() -> None:
     estimate = np.asarray(estimate_line.get_ydata(), dtype=float)
     assert np.max(np.abs(np.diff(truth))) < 45.0 and truth[-1] < -180.0  # no 360 deg jump
     assert np.max(np.abs(estimate - truth)[len(truth) // 2 :]) < 1.0
+
+
+def _pixels(png: bytes) -> np.ndarray:
+    import io
+
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGBA"))
+
+
+def test_a_png_drawn_once_is_savefig_s_pixels(
+    models: dict[tuple[str, str], VehicleModel], tmp_path: Path
+) -> None:
+    """save_figure's PNG (one drawing, the layout at its start) has the very pixels of
+    matplotlib's savefig (a dry run for the layout, then the drawing), and the figure keeps
+    its canvas and resolution."""
+    import io
+
+    traj = simulate(models[("restoring", "quaternion")], [14, 21, 33, 22], t_final=4.0)
+    fig = traj.plot(title="case 2")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    fig = traj.plot(title="case 2")  # a figure never drawn before, as a notebook's is
+    canvas, dpi = fig.canvas, fig.dpi
+    save_figure(fig, tmp_path / "f.png")
+    assert fig.canvas is canvas and fig.dpi == dpi
+    mine, theirs = _pixels((tmp_path / "f.png").read_bytes()), _pixels(buf.getvalue())
+    assert mine.shape == theirs.shape == (round(8.5 * 110), round(14.0 * 110), 4)
+    assert np.array_equal(mine, theirs)
+
+
+def test_inline_display_shows_a_laid_out_figure_whole(
+    models: dict[tuple[str, str], VehicleModel],
+) -> None:
+    """In Jupyter a constrained-layout figure is its whole PNG (no tight bounding box: the
+    figure's size at its dpi, as save_figure writes it); a figure without a layout engine
+    goes to the configured printer."""
+    import base64
+    from functools import partial
+
+    from IPython.core.pylabtools import print_figure
+
+    from uv_casadi import plotting
+    from uv_casadi.plotting import _print_laid_out, plot_path
+
+    traj = simulate(models[("restoring", "quaternion")], [14, 21, 33, 22], t_final=4.0)
+    printer = partial(print_figure, fmt="png", base64=True, bbox_inches="tight")
+    fig = traj.plot()
+    shown = _pixels(
+        base64.b64decode(_print_laid_out(printer, "png", {"bbox_inches": "tight"}, fig))
+    )
+    assert shown.shape == (round(8.5 * fig.dpi), round(14.0 * fig.dpi), 4)
+    # against a figure never drawn before, as the one shown (a second drawing of a figure
+    # moves a few pixels: constrained layout starts from the 3-D box's last position)
+    assert np.array_equal(shown, _pixels(plotting._png_bytes(traj.plot(), fig.dpi)))
+    alone = plot_path(traj)
+    assert alone.get_layout_engine() is None
+    assert _print_laid_out(printer, "png", {"bbox_inches": "tight"}, alone) == printer(alone)

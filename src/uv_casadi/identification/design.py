@@ -107,10 +107,13 @@ class ExperimentDesign:
                      fontsize=9)  # fmt: skip
         ax.legend(fontsize=7)
         if path is not None:
+            from pathlib import Path
+
             from ..files import atomic_path
+            from ..plotting import _png_bytes
 
             with atomic_path(path, suffix=".png") as tmp:
-                fig.savefig(tmp, format="png", dpi=110)
+                Path(tmp).write_bytes(_png_bytes(fig, 110))  # drawn once
         return fig
 
     def to_dict(self) -> dict[str, Any]:
