@@ -177,18 +177,54 @@ def depth_heading_manoeuvre(
     heading_change: float = math.radians(30.0),
     t_final: float = 40.0,
     dt: float = 0.01,
+    compiled: bool | None = None,
     **design: object,
 ) -> tuple[Autopilot, Trajectory]:
     """Design the autopilot at ``speed`` and run a depth and heading change from cruise.
 
-    Returns the autopilot and the closed-loop :class:`~uv_casadi.results.Trajectory`
-    of the nonlinear model (thrusts within the limits by construction).
+    Parameters
+    ----------
+    model : VehicleModel
+        The vehicle flown (and linearised for the design).
+    speed : float, optional
+        Cruise speed (m/s) of the design and of the start.  Default 1.
+    depth_change : float, optional
+        Depth commanded below the start (m, down positive).  Default 2.
+    heading_change : float, optional
+        Heading commanded from the start's (rad).  Default 30 deg.
+    t_final : float, optional
+        Length of the run (s).  Default 40.
+    dt : float, optional
+        Step of the run (s).  Default 0.01.
+    compiled : bool or None, optional
+        The run's rollout in compiled C (``None``, the default: where a
+        compiler works; :func:`~uv_casadi.simulate`).  ``False`` steps the
+        model interpreted: the same trajectory to rounding, without the
+        compilation (some seconds, once per model and process), which
+        costs more than a run of a few thousand steps.
+    **design
+        Passed to :func:`design_autopilot` (``weights``, ``thrust_weight``,
+        ``thrust_limits``).
+
+    Returns
+    -------
+    (Autopilot, Trajectory)
+        The autopilot and the closed-loop :class:`~uv_casadi.results.Trajectory`
+        of the nonlinear model (thrusts within the limits by construction).
+
+    Raises
+    ------
+    InputError
+        ``compiled`` not True, False or None; the others as
+        :func:`design_autopilot` and :func:`~uv_casadi.simulate`.
     """
     from ..simulation.runner import simulate
 
+    if compiled is not None and not isinstance(compiled, bool):
+        raise InputError("compiled", f"must be True, False or None, got {compiled!r}")
     pilot = design_autopilot(model, speed, **design)  # type: ignore[arg-type]
     start = pilot.trim.state.copy()
     pilot.depth = float(start[2] + depth_change)
     pilot.heading = float(start[5] + heading_change)
-    traj = simulate(model, pilot, t_final=t_final, dt=dt, x0=start)
+    traj = simulate(model, pilot, t_final=t_final, dt=dt, x0=start, compiled=compiled)
     return pilot, traj

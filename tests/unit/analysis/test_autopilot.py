@@ -67,3 +67,18 @@ def test_design_refuses_impossible_cruise() -> None:
         design_autopilot(build_model(terms="full"), 0.0)
     with pytest.raises(InputError, match="weights"):
         design_autopilot(build_model(terms="full"), 1.0, weights={"x": 1.0})
+
+
+def test_the_manoeuvre_interpreted_is_the_compiled_one(limited_full: VehicleModel) -> None:
+    """compiled=False steps the same RK4 interpreted: the same run to rounding."""
+    runs = {
+        flag: depth_heading_manoeuvre(limited_full, 1.0, t_final=10.0, compiled=flag)[1]
+        for flag in (True, False)
+    }
+    assert runs[True].meta["integrator"]["compiled"] is True
+    assert runs[False].meta["integrator"]["compiled"] is False
+    np.testing.assert_allclose(runs[False].state, runs[True].state, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(runs[False].thrust, runs[True].thrust, rtol=0, atol=1e-12)
+    assert np.ptp(runs[True]["z"]) > 0.5  # the run manoeuvres: there is something to agree on
+    with pytest.raises(InputError, match="compiled"):
+        depth_heading_manoeuvre(limited_full, 1.0, t_final=1.0, compiled="no")  # type: ignore[arg-type]
