@@ -104,6 +104,17 @@ _KERNELS: BoundedCache[FunctionKernel] = BoundedCache(8)
 _ERRORS: BoundedCache[ca.Function] = BoundedCache(8)
 
 
+def _numbers_with_current(euler: VehicleModel, numbers: Any, current: Any) -> Any:
+    """The derived ``numbers`` with their first ``current.numel()`` current slots replaced."""
+    at = euler.parametric.derived.slice_of("current").start
+    nc = current.numel()
+    parts = [numbers[:at], current]
+    if nc < 3:
+        parts.append(numbers[at + nc : at + 3])
+    parts.append(numbers[at + 3 :])
+    return ca.vertcat(*parts)
+
+
 def make_prediction(
     model: VehicleModel, n_current: int = 2, tableau: ButcherTableau = RK4
 ) -> ca.Function:
@@ -123,12 +134,7 @@ def make_prediction(
     f = ca.SX.sym("thrust", euler.n_thrusters)
     dt = ca.SX.sym("dt")
     numbers = par.derived.symbol
-    at = par.derived.slice_of("current").start
-    parts = [numbers[:at], s[12:n]]
-    if n_current < 3:
-        parts.append(numbers[at + n_current : at + 3])
-    parts.append(numbers[at + 3 :])
-    with_current = ca.vertcat(*parts)
+    with_current = _numbers_with_current(euler, numbers, s[12:n])
 
     def rhs(state: Any) -> Any:
         return ca.vertcat(par.dynamics_numbers(state[:12], f, with_current), ca.SX.zeros(n_current))
@@ -173,12 +179,7 @@ def make_model_error(model: VehicleModel, n_current: int = 2) -> ca.Function:
     s = ca.SX.sym("state", n)
     f = ca.SX.sym("thrust", euler.n_thrusters)
     numbers = par.derived.symbol
-    at = par.derived.slice_of("current").start
-    parts = [numbers[:at], s[12:n]]
-    if n_current < 3:
-        parts.append(numbers[at + n_current : at + 3])
-    parts.append(numbers[at + 3 :])
-    with_current = ca.vertcat(*parts)
+    with_current = _numbers_with_current(euler, numbers, s[12:n])
     free = par.dynamics_numbers(s[:12], ca.SX.zeros(euler.n_thrusters), with_current)[6:12]
     full = par.dynamics_numbers(s[:12], f, with_current)[6:12]
     return ca.Function(
