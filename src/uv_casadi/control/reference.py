@@ -126,6 +126,7 @@ class Reference:
         *,
         into_current: bool = True,
         current_threshold: float = DEFAULT_CURRENT_THRESHOLD,
+        turn_rate: float = DEFAULT_TURN_RATE,
     ) -> Reference:
         """Hold a pose [x, y, z, phi, theta, psi] (m, rad) at rest.
 
@@ -135,15 +136,16 @@ class Reference:
             The pose to hold (m, rad).
         n_thrusters : int, optional
             The vehicle's thruster count (default 4).
-        into_current, current_threshold
+        into_current, current_threshold, turn_rate
             As the attributes.
         """
         p = check_vector("target", pose, 6, unit="m, rad", what="[x, y, z, phi, theta, psi]")
         state = np.concatenate([p, np.zeros(6)])
         threshold = check_number("current_threshold", current_threshold, unit="m/s",
                                  non_negative=True)  # fmt: skip
+        rate = check_number("turn_rate", turn_rate, unit="rad/s", positive=True)
         return cls(np.zeros(1), state[None, :], np.zeros((0, n_thrusters)), bool(into_current),
-                   threshold)  # fmt: skip
+                   threshold, rate)  # fmt: skip
 
     @classmethod
     def track(
@@ -152,10 +154,12 @@ class Reference:
         *,
         into_current: bool = True,
         current_threshold: float = DEFAULT_CURRENT_THRESHOLD,
+        turn_rate: float = DEFAULT_TURN_RATE,
     ) -> Reference:
         """Track a plan (a :class:`~uv_casadi.ocp.PlanResult` or its trajectory), then hold its end.
 
-        The plan's end pose is held at rest after its last time.
+        The plan's end pose is held at rest after its last time; ``into_current``,
+        ``current_threshold`` and ``turn_rate`` as the attributes.
         """
         traj = plan.trajectory if isinstance(plan, PlanResult) else plan
         check_instance("plan", traj, Trajectory, "a PlanResult or a Trajectory")
@@ -167,7 +171,8 @@ class Reference:
         times = np.asarray(traj.t, dtype=float) - float(traj.t[0])
         threshold = check_number("current_threshold", current_threshold, unit="m/s",
                                  non_negative=True)  # fmt: skip
-        return cls(times, states, thrusts, bool(into_current), threshold)
+        rate = check_number("turn_rate", turn_rate, unit="rad/s", positive=True)
+        return cls(times, states, thrusts, bool(into_current), threshold, rate)
 
     @property
     def end_time(self) -> float:

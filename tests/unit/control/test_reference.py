@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from uv_casadi import build_model
-from uv_casadi.control import allowed_pose, heading_into_current
+from uv_casadi.control import Reference, allowed_pose, heading_into_current
 from uv_casadi.errors import InputError
 from uv_casadi.model.vehicle import VehicleModel
 
@@ -71,3 +71,26 @@ def test_bad_arguments_are_named() -> None:
         allowed_pose(TARGET, [0.1, 0.0])
     with pytest.raises(InputError, match="threshold"):
         allowed_pose(TARGET, [0.1, 0.0, 0.0], threshold=-1.0)
+
+
+@pytest.mark.parametrize("rate", [0.5, 1.0])
+def test_the_held_heading_turns_into_the_current_at_the_turn_rate(rate: float) -> None:
+    """From the heading now, the sampled reference's yaw moves at ``turn_rate`` toward the one
+    facing the current, the short way round, and stays there once reached."""
+    ref = Reference.hold(TARGET, turn_rate=rate)
+    assert ref.turn_rate == rate
+    current = np.array([0.0, -0.2, 0.0])  # flowing west: the nose faces east (+90 deg)
+    into = heading_into_current(current)
+    times = np.linspace(0.0, 4.0, 41)
+    states, _ = ref.sample(times, current, yaw_now=TARGET[5])
+    turn = into - TARGET[5]  # 45 deg to the left of the current's face
+    expected = TARGET[5] + np.sign(turn) * np.minimum(abs(turn), rate * times)
+    np.testing.assert_allclose(states[:, 5], expected, rtol=0, atol=1e-12)
+    assert states[-1, 5] == pytest.approx(into)
+
+
+def test_hold_names_a_bad_turn_rate() -> None:
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(InputError) as err:
+            Reference.hold(TARGET, turn_rate=bad)
+        assert err.value.argument == "turn_rate"
