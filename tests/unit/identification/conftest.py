@@ -14,6 +14,16 @@ from uv_casadi.analysis.autopilot import design_autopilot
 from uv_casadi.closedloop import Plant
 from uv_casadi.identification import Experiment, record_experiment
 
+SIX = [
+    "hydrodynamics.cd_axial",
+    "hydrodynamics.added_mass[0]",
+    "hydrodynamics.added_mass[1]",
+    "hydrodynamics.added_mass[5]",
+    "hydrodynamics.cd_crossflow",
+    "hydrodynamics.cl_body",
+]
+"""The six coefficients the identification tests and the identification page fit."""
+
 SURGE_THRUST = (5.0, 5.0, 5.0 * 0.0975 / 0.0825, 5.0 * 0.0975 / 0.0825)
 """Equal pairs whose pitch and yaw moments cancel (the paper's layout): a surge-only run."""
 

@@ -9,16 +9,7 @@ from uv_casadi import VehicleModel
 from uv_casadi.errors import InputError
 from uv_casadi.identification import DEFAULT_NOISE, Experiment, identify
 
-from .conftest import SURGE_THRUST, noisy, true_vehicle
-
-SIX = [
-    "hydrodynamics.cd_axial",
-    "hydrodynamics.added_mass[0]",
-    "hydrodynamics.added_mass[1]",
-    "hydrodynamics.added_mass[5]",
-    "hydrodynamics.cd_crossflow",
-    "hydrodynamics.cl_body",
-]
+from .conftest import SIX, SURGE_THRUST, noisy, true_vehicle
 
 
 def _truth_of(names: list[str]) -> np.ndarray:

@@ -18,16 +18,8 @@ from uv_casadi import VehicleModel, build_model
 from uv_casadi.closedloop import Plant
 from uv_casadi.identification import DEFAULT_NOISE, Experiment, identify, record_experiment
 
-from .conftest import SURGE_THRUST, manoeuvre, true_vehicle
+from .conftest import SIX, SURGE_THRUST, manoeuvre, true_vehicle
 
-SIX = [
-    "hydrodynamics.cd_axial",
-    "hydrodynamics.added_mass[0]",
-    "hydrodynamics.added_mass[1]",
-    "hydrodynamics.added_mass[5]",
-    "hydrodynamics.cd_crossflow",
-    "hydrodynamics.cl_body",
-]
 SURGE = ["hydrodynamics.cd_axial", "hydrodynamics.added_mass[0]"]
 FOUR = [*SURGE, "hydrodynamics.added_mass[5]", "hydrodynamics.cd_crossflow"]
 
