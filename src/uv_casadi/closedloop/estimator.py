@@ -387,7 +387,7 @@ class ExtendedKalmanFilter:
                                     what="(hydrodynamic, thrust) relative errors")  # fmt: skip
             span = check_number("model_error_time", self.model_error_time, unit="s",
                                 positive=True)  # fmt: skip
-            err = _ERRORS.get(key, lambda: make_model_error(euler, nc).expand())
+            err = _ERRORS.get(key, lambda: make_model_error(euler, nc))
             self._error = (err, float(e_h), float(e_t))
             self._error_span = span
         self._gate_probability = gate
