@@ -10,7 +10,10 @@ variants of the step that hold some numbers as constants (zeros and ones,
 first whose constants a run's numbers have, exactly, else the general step.
 A second entry point runs a chunk of cases (each with its own start, thrust
 rows and numbers) one after another in one call, Python's lock released
-throughout (:meth:`CompiledRollout.run_batch`, for the batch runner).
+throughout (:meth:`CompiledRollout.run_batch`, for the batch runner); in a
+library made for batches, it runs :data:`SIMD_LANES` cases of a variant side by
+side, each lane of a vector one case, with each case's bits
+(:func:`simd_step`).
 
 The library is cached on disk under a name made from the SHA-256 of its
 source and the compiler flags, so only the first process that needs it pays
@@ -89,6 +92,21 @@ static const uv_work_t uv_works[UV_NV + 1] = {{ {works}, {out}_work }};
 static const long long uv_fixed_ptr[UV_NV + 1] = {{ {ptr} }};
 static const long long uv_fixed_at[] = {{ {at} }};
 static const double uv_fixed_value[] = {{ {val} }};
+
+/* Vector types (GCC and Clang): UV_L doubles that every arithmetic operator works on lane by
+   lane, each lane the scalar operation (IEEE, no contraction: -ffp-contract=off).  Only in a
+   library made for batches (compile_rollout(..., batch=True)). */
+#if (defined(__GNUC__) || defined(__clang__)) && {vector}
+#define UV_SIMD 1
+#define UV_L {lanes}
+typedef double uv_v __attribute__((vector_size(8 * UV_L)));
+typedef long long uv_vi __attribute__((vector_size(8 * UV_L)));
+typedef void (*uv_simd_t)(const uv_v* const*, uv_v* const*);
+{simd}
+static const uv_simd_t uv_simd_steps[UV_NV] = {{ {simd_steps} }};
+#else
+#define UV_SIMD 0
+#endif
 
 /* The first variant whose constants are numbers' values; a current profile
    (current not NULL) rules out the variants that hold the current's entries. */
@@ -181,14 +199,89 @@ CASADI_SYMBOL_EXPORT long long uv_rollout(const double* thrust, double dt, long 
   return done;
 }}
 
-/* Cases 0 .. count-1 of a batch in one call, one after another, each as uv_rollout with
-   variant < 0 and no current: case i starts from state0 + i * state0_stride (NX), runs on
-   thrust + i * thrust_stride (n rows of NU) and numbers + i * numbers_stride (NN), and
-   writes its n + 1 Euler states at euler + i * euler_stride; a stride of 0 gives every case
-   the same.  work ((n + 1) * NX doubles) holds the model states of the case running, and
-   the next overwrites them.  Where skip is not NULL, the cases with skip[i] != 0 are not
-   run (done[i] = 0, their rows untouched).  done[i] receives case i's uv_rollout return,
-   and with watch >= 0, extent[i] its extent. */
+#if UV_SIMD
+/* Cases cases[0 .. lanes-1] (lanes <= UV_L), all of variant v, side by side: lane l of every
+   vector is case cases[l] (the lanes past `lanes` repeat case cases[0], their results
+   dropped).  Each lane does the scalar step's operations in the same order, so each case's
+   rows are those of its own uv_rollout, to the bit; done and extent as uv_rollout_batch. */
+static void uv_group(long long v, int lanes, const long long* cases, const double* thrust,
+                     long long thrust_stride, double dt, long long n, const double* state0,
+                     long long state0_stride, const double* numbers, long long numbers_stride,
+                     double* euler, long long euler_stride, double* work, int wrap,
+                     long long watch, double* extent, long long* done) {{
+  uv_v xa[UV_NX], xb[UV_NX], f[UV_NU], y[UV_NY], h, num[UV_NN > 0 ? UV_NN : 1];
+  const double* thr[UV_L];
+  double* row[UV_L];
+  long long dn[UV_L];
+  double largest[UV_L];
+  int live[UV_L], left = 0;
+  for (int l = 0; l < UV_L; ++l) {{
+    long long i = cases[l < lanes ? l : 0];
+    const double* s0 = state0 + i * state0_stride;
+    const double* nu = numbers + i * numbers_stride;
+    for (int j = 0; j < UV_NX; ++j) xa[j][l] = s0[j];
+    for (int j = 0; j < UV_NN; ++j) num[j][l] = nu[j];
+    h[l] = dt;
+    thr[l] = thrust + i * thrust_stride;
+    row[l] = euler + i * euler_stride;
+    dn[l] = n;
+    largest[l] = 0.0;
+    live[l] = 0;
+    if (l < lanes) {{  /* row 0 and the extent's start: uv_rollout of no steps */
+      memcpy(work, s0, sizeof(double) * UV_NX);
+      if (uv_rollout(thr[l], dt, 0, work, row[l], nu, 0, 0, v, wrap, watch, &largest[l]) < 0)
+        dn[l] = -1;
+      else
+        live[l] = 1, ++left;
+    }}
+  }}
+  const uv_v* in[4] = {{ xa, f, &h, num }};
+  uv_v* out[2] = {{ xb, y }};
+  for (long long k = 0; k < n && left > 0; ++k) {{
+    for (int l = 0; l < UV_L; ++l) {{
+      const double* t = thr[l] + k * UV_NU;
+      for (int j = 0; j < UV_NU; ++j) f[j][l] = t[j];
+    }}
+    uv_simd_steps[v](in, out);
+    const uv_v* x = out[0];
+    for (int l = 0; l < lanes; ++l) {{
+      if (!live[l]) continue;
+      double* e = row[l] + (k + 1) * UV_NY;
+      for (int j = 0; j < UV_NY; ++j) e[j] = y[j][l];
+      if (wrap) uv_wrap(e);
+      int finite = 1;
+      for (int j = 0; j < UV_NX; ++j) {{
+        if (!isfinite(x[j][l])) finite = 0;
+      }}
+      if (!finite) {{
+        dn[l] = k;
+        live[l] = 0;
+        --left;
+      }} else if (watch >= 0 && fabs(x[watch][l]) > largest[l]) {{
+        largest[l] = fabs(x[watch][l]);
+      }}
+    }}
+    /* the next state is the next step's input */
+    uv_v* next = (uv_v*)in[0];
+    in[0] = out[0];
+    out[0] = next;
+  }}
+  for (int l = 0; l < lanes; ++l) {{
+    done[cases[l]] = dn[l];
+    if (watch >= 0 && extent && dn[l] >= 0) extent[cases[l]] = largest[l];
+  }}
+}}
+#endif
+
+/* Cases 0 .. count-1 of a batch in one call, each as uv_rollout with variant < 0 and no
+   current: case i starts from state0 + i * state0_stride (NX), runs on thrust + i *
+   thrust_stride (n rows of NU) and numbers + i * numbers_stride (NN), and writes its n + 1
+   Euler states at euler + i * euler_stride; a stride of 0 gives every case the same.  work
+   ((n + 1) * NX doubles) holds the model states of the case running, and the next
+   overwrites them.  Where skip is not NULL, the cases with skip[i] != 0 are not run (done[i]
+   = 0, their rows untouched).  done[i] receives case i's uv_rollout return, and with watch
+   >= 0, extent[i] its extent.  Where the compiler has vector types, the cases of a variant
+   run UV_L side by side (uv_group), to the same bits. */
 CASADI_SYMBOL_EXPORT void uv_rollout_batch(long long count, const double* thrust,
                                           long long thrust_stride, double dt, long long n,
                                           const double* state0, long long state0_stride,
@@ -196,7 +289,31 @@ CASADI_SYMBOL_EXPORT void uv_rollout_batch(long long count, const double* thrust
                                           double* euler, long long euler_stride, double* work,
                                           const unsigned char* skip, int wrap, long long watch,
                                           double* extent, long long* done) {{
+  for (long long i = 0; i < count; ++i) done[i] = -2;  /* not run yet */
+#if UV_SIMD
+  if (numbers) {{
+    for (long long v = 0; v < UV_NV; ++v) {{
+      if (!uv_simd_steps[v]) continue;
+      long long cases[UV_L];
+      int lanes = 0;
+      for (long long i = 0; i < count; ++i) {{
+        if ((skip && skip[i]) || uv_variant(numbers + i * numbers_stride, 0, 0) != v) continue;
+        cases[lanes++] = i;
+        if (lanes == UV_L) {{
+          uv_group(v, lanes, cases, thrust, thrust_stride, dt, n, state0, state0_stride,
+                   numbers, numbers_stride, euler, euler_stride, work, wrap, watch, extent,
+                   done);
+          lanes = 0;
+        }}
+      }}
+      if (lanes > 0)  /* the last few, beside copies: still cheaper than one by one */
+        uv_group(v, lanes, cases, thrust, thrust_stride, dt, n, state0, state0_stride,
+                 numbers, numbers_stride, euler, euler_stride, work, wrap, watch, extent, done);
+    }}
+  }}
+#endif
   for (long long i = 0; i < count; ++i) {{
+    if (done[i] != -2) continue;
     if (skip && skip[i]) {{
       done[i] = 0;
       continue;
@@ -234,7 +351,96 @@ def _compiler() -> str:
     raise CompilationError("no C compiler found (set CC, or install gcc)")
 
 
-def _source(steps: list[ca.Function], fixed: list[Fixed], to_euler: ca.Function) -> str:
+SIMD_LANES = 2
+"""Cases a batch runs side by side in the vector form of a step (:func:`simd_step`): two
+doubles fill one SSE2 (x86-64) or NEON (AArch64) register; on this machine (AMD EPYC, gcc 12,
+-O2) the full model's case-step took 0.40x the scalar loop's time at 2 lanes, 0.42x at 4 and
+0.43x at 8, and 4 lanes doubled the compilation (13 s against 6 s; 4 s without vectors)."""
+
+# operations on vectors (uv_v) as C's operators do them on each lane; "x" and "y" the operands
+_VECTOR_OPS: dict[int, str] = {
+    ca.OP_ASSIGN: "{x}",
+    ca.OP_ADD: "({x}+{y})",
+    ca.OP_SUB: "({x}-{y})",
+    ca.OP_MUL: "({x}*{y})",
+    ca.OP_DIV: "({x}/{y})",
+    ca.OP_NEG: "(-{x})",
+    ca.OP_TWICE: "(UV_C(2.)*{x})",
+    ca.OP_SQ: "({x}*{x})",
+    ca.OP_INV: "(UV_C(1.)/{x})",
+    ca.OP_FABS: "((uv_v)((uv_vi){x} & UV_ABS))",
+}
+# operations run lane by lane, as CasADi's generated C writes them (its casadi_* helpers are
+# defined in the same file wherever the step uses them)
+_LANE_OPS: dict[int, str] = {
+    **{getattr(ca, f"OP_{name.upper()}"): f"{name}({{x}})" for name in (
+        "sqrt", "sin", "cos", "tan", "asin", "acos", "atan", "exp", "log", "tanh", "sinh",
+        "cosh", "asinh", "acosh", "atanh", "erf", "floor", "ceil",
+    )},
+    **{getattr(ca, f"OP_{name.upper()}"): f"{name}({{x}},{{y}})" for name in (
+        "pow", "atan2", "fmod", "copysign", "remainder",
+    )},
+    ca.OP_CONSTPOW: "pow({x},{y})", ca.OP_SIGN: "casadi_sign({x})",
+    ca.OP_FMIN: "casadi_fmin({x},{y})", ca.OP_FMAX: "casadi_fmax({x},{y})",
+    ca.OP_HYPOT: "casadi_hypot({x},{y})", ca.OP_LOG1P: "casadi_log1p({x})",
+    ca.OP_EXPM1: "casadi_expm1({x})", ca.OP_LT: "({x}<{y})", ca.OP_LE: "({x}<={y})",
+    ca.OP_EQ: "({x}=={y})", ca.OP_NE: "({x}!={y})", ca.OP_NOT: "(!{x})", ca.OP_AND: "({x}&&{y})",
+    ca.OP_OR: "({x}||{y})", ca.OP_IF_ELSE_ZERO: "({x}?{y}:0)",
+}  # fmt: skip
+
+
+def _c_double(value: float) -> str:
+    """A C literal of exactly ``value`` (hexadecimal: no rounding on the way)."""
+    if np.isnan(value):
+        return "NAN"
+    if np.isinf(value):
+        return "INFINITY" if value > 0 else "-INFINITY"
+    return float(value).hex()
+
+
+def simd_step(fn: ca.Function, name: str) -> str | None:
+    """C of ``fn`` (an SX Function) on vectors of :data:`SIMD_LANES` cases, or None.
+
+    ``static void name(const uv_v* const* in, uv_v* const* out)``: ``in[i][k]``
+    holds entry k of input i of every lane, ``out[i][k]`` receives entry k of
+    output i.  It runs CasADi's instructions in their order, each on every lane
+    as the scalar C does it (the arithmetic on vectors, the functions of
+    ``math.h`` lane by lane), so each lane's results are the scalar step's, to
+    the bit.  None where ``fn`` holds an operation not translated here (the
+    rollout then runs the scalar step).
+    """
+    if not fn.is_a("SXFunction"):
+        return None
+    lines = []
+    for k in range(fn.n_instructions()):
+        op = fn.instruction_id(k)
+        ins, outs = fn.instruction_input(k), fn.instruction_output(k)
+        if op == ca.OP_INPUT:
+            lines.append(f"a{outs[0]}=in[{ins[0]}][{ins[1]}];")
+        elif op == ca.OP_OUTPUT:
+            lines.append(f"out[{outs[0]}][{outs[1]}]=a{ins[0]};")
+        elif op == ca.OP_CONST:
+            lines.append(f"a{outs[0]}=UV_C({_c_double(fn.instruction_constant(k))});")
+        elif op in _VECTOR_OPS:
+            y = f"a{ins[1]}" if len(ins) > 1 else ""
+            lines.append(f"a{outs[0]}={_VECTOR_OPS[op].format(x=f'a{ins[0]}', y=y)};")
+        elif op in _LANE_OPS:
+            # the operands first, then the result: a lane's result may overwrite an operand
+            x = f"a{ins[0]}[l]"
+            y = f"a{ins[1]}[l]" if len(ins) > 1 else ""
+            expr = _LANE_OPS[op].format(x=x, y=y)
+            lines.append(f"for (int l = 0; l < UV_L; ++l) t[l] = {expr}; a{outs[0]}=t;")
+        else:
+            return None
+    work = max(fn.sz_w(), 1)
+    decl = "uv_v t, " + ", ".join(f"a{i}" for i in range(work)) + ";"
+    body = "\n  ".join([decl, *lines])
+    return f"static void {name}(const uv_v* const* in, uv_v* const* out) {{\n  {body}\n}}\n"
+
+
+def _source(
+    steps: list[ca.Function], fixed: list[Fixed], to_euler: ca.Function, batch: bool = False
+) -> str:
     step = steps[-1]
     x = ca.SX.sym("state", step.size1_in(0))
     out = ca.Function(f"{step.name()}_initial", [x], [to_euler(x)], ["state"], ["euler_state"])
@@ -243,6 +449,14 @@ def _source(steps: list[ca.Function], fixed: list[Fixed], to_euler: ca.Function)
         gen.add(fn)
     gen.add(out)
     body = gen.dump()
+    vector = [simd_step(fn, f"uv_simd_{fn.name()}") if batch else None for fn in steps]
+    simd_names = [f"uv_simd_{fn.name()}" if c else "0" for fn, c in zip(steps, vector, strict=True)]
+    lane = ", ".join(["c"] * SIMD_LANES)
+    mask = ", ".join(["0x7fffffffffffffffLL"] * SIMD_LANES)
+    simd = "\n".join(
+        [f"#define UV_C(c) ((uv_v){{{lane}}})", f"#define UV_ABS ((uv_vi){{{mask}}})"]
+        + [c for c in vector if c]
+    )
     ptr = [0]
     for entries in fixed:
         ptr.append(ptr[-1] + len(entries))
@@ -260,6 +474,10 @@ def _source(steps: list[ca.Function], fixed: list[Fixed], to_euler: ca.Function)
         at=", ".join(map(str, at)),
         val=", ".join(val),
         out=out.name(),
+        lanes=SIMD_LANES,
+        simd=simd,
+        simd_steps=", ".join(simd_names),
+        vector=int(any(vector)),
     )
     return body + loop
 
@@ -491,6 +709,7 @@ def compile_rollout(
     to_euler: ca.Function,
     current_at: int | None = None,
     variants: tuple[tuple[str, ca.Function, Fixed], ...] = (),
+    batch: bool = False,
 ) -> CompiledRollout:
     """Compile (or fetch from the cache) the C rollout of a step Function.
 
@@ -511,6 +730,12 @@ def compile_rollout(
         pairs of the numbers) as constants, and runs where the numbers have
         exactly those values (and no current profile replaces a held entry).
         ``step`` itself serves the rest (label ``"general"``).
+    batch : bool, optional
+        ``True``: the library also holds each step on vectors of
+        :data:`SIMD_LANES` cases (:func:`simd_step`), which
+        :meth:`CompiledRollout.run_batch` runs side by side, to the same bits
+        (about 2.5x the cases a second for the ``full`` model, for 1.5x the
+        compilation time).  Default ``False``: the scalar steps alone.
 
     Raises
     ------
@@ -519,7 +744,7 @@ def compile_rollout(
     """
     steps = [fn for _, fn, _ in variants] + [step]
     fixed = [entries for *_, entries in variants] + [()]
-    library = build_library(_source(steps, fixed, to_euler), "uv_rollout", CFLAGS)
+    library = build_library(_source(steps, fixed, to_euler, batch), "uv_rollout", CFLAGS)
     n_numbers = step.size1_in(3) if step.n_in() > 3 else 0
     labels = (*(label for label, *_ in variants), "general")
     return CompiledRollout(

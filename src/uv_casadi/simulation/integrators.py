@@ -396,6 +396,7 @@ class Rollout:
                         model.to_euler_state,
                         self._current_at,
                         step_variants(model, self.tableau),
+                        batch=True,  # simulate_batch runs its cases side by side
                     ),
                 )
             except CompilationError as exc:

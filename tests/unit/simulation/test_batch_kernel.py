@@ -3,6 +3,7 @@ what its own call of the rollout gives; failures found per case, whatever the ch
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -15,6 +16,8 @@ from uv_casadi import (
 )
 from uv_casadi.simulation import PAPER_CASES, Rollout, simulate_batch
 from uv_casadi.simulation import batch as batch_module
+from uv_casadi.simulation.compiled import compile_rollout, simd_step
+from uv_casadi.simulation.integrators import numbers_step, step_variants
 
 SAME = 1e-12
 
@@ -119,3 +122,76 @@ def test_a_case_starting_at_the_singularity_is_refused_alone(compiled: bool) -> 
     for i in (0, 2):
         own = simulate(model, PAPER_CASES["case2"], t_final=2.0, x0=x0[i], compiled=compiled)
         np.testing.assert_allclose(batch.state[i], own.state, rtol=SAME, atol=SAME)
+
+
+@pytest.mark.parametrize("kinematics", ["quaternion", "euler"])
+def test_cases_side_by_side_have_each_its_own_bits(kinematics: str) -> None:
+    """The batch library runs the cases of a variant SIMD_LANES at a time, one a lane of each
+    vector: each case's rows, steps done and extent are those of its own call of the scalar
+    loop (and of a batch through the scalar library), bit for bit, whatever its neighbours:
+    cases of every variant interleaved, an odd count, a case that goes non-finite mid-run
+    (NaN thrust) beside one that runs through, a skipped case."""
+    model = build_model(terms="full", kinematics=kinematics)
+    structure = model.parametric
+    step = numbers_step(model)
+    variants = step_variants(model)
+    assert all(simd_step(fn, "s") is not None for fn in [step] + [v for _, v, _ in variants])
+    at = structure.derived.slice_of("current").start
+    batch_kernel = Rollout(model, compiled=True).kernel
+    scalar = compile_rollout(step, model.to_euler_state, at, variants)  # batch=False
+    assert batch_kernel is not None and batch_kernel.library != scalar.library
+    base = VehicleParams()
+    params = [
+        base, base.replace(current=(0.3, -0.1, 0.0)), base.replace(buoyancy=310.0),
+        base.replace(cd_axial=0.33, current=(0.0, 0.2, 0.0)), base.replace(cd_axial=0.27),
+        base.replace(buoyancy=305.0, current=(0.1, 0.1, 0.1)), base, base.replace(cd_axial=0.31),
+        base.replace(current=(-0.2, 0.0, 0.1)),
+    ]  # fmt: skip
+    count, n = len(params), 120
+    numbers = np.array([build_model(p, terms="full", kinematics=kinematics).numbers
+                        for p in params])  # fmt: skip
+    assert {batch_kernel.variant_for(num) for num in numbers} == set(batch_kernel.variants)
+    rng = np.random.default_rng(21)
+    thrust = rng.uniform(5, 30, size=(count, n, 4))
+    thrust[4, 60:] = np.nan  # case 4 goes non-finite at step 60
+    x0 = np.zeros((count, 12))
+    x0[:, 3:6] = rng.uniform(-0.4, 0.4, (count, 3))
+    x0[:, 5] += 2.9  # yaw near pi: the wrapping is exercised
+    x0[:, 6:] = rng.normal(0, 0.4, (count, 6))
+    starts = np.array([model.model_state(e) for e in x0])
+    skip = np.zeros(count, dtype=bool)
+    skip[6] = True
+    watch = 4
+    outs = []
+    for kernel in (batch_kernel, scalar):
+        out = np.full((count, n + 1, 12), -7.0)
+        done, extent = kernel.run_batch(
+            starts, thrust, 0.01, numbers, out, skip=skip, wrap_angles=True, watch=watch
+        )
+        outs.append((out, done, extent))
+    (out, done, extent), (out_s, done_s, extent_s) = outs
+    np.testing.assert_array_equal(out, out_s)
+    np.testing.assert_array_equal(done, done_s)
+    assert extent is not None and extent_s is not None
+    np.testing.assert_array_equal(extent[~skip], extent_s[~skip])
+    assert done.tolist() == [n] * 4 + [60] + [n, 0] + [n] * 2
+    assert np.all(out[6] == -7.0)
+    for i in np.flatnonzero(~skip):
+        _, euler, n_done = scalar(
+            starts[i], thrust[i], 0.01, numbers[i], wrap_angles=True, watch=watch,
+            extent_out=(box := np.zeros(1)),
+        )  # fmt: skip
+        assert n_done == done[i] and extent[i] == box[0]
+        rows = n_done + 2 if n_done < n else n + 1  # the first non-finite row is written too
+        np.testing.assert_array_equal(out[i, :rows], euler[:rows])
+        assert np.all(out[i, rows:] == -7.0)
+
+
+def test_an_operation_without_a_vector_form_keeps_the_scalar_step() -> None:
+    x = ca.SX.sym("x", 2)
+    plain = ca.Function("plain", [x], [ca.vertcat(ca.atan2(x[0], x[1]), ca.fabs(x[0]) * 2)])
+    assert "atan2(a" in (simd_step(plain, "v") or "")
+    odd = ca.Function("odd", [x], [ca.erfinv(x[0]) + x[1]])
+    assert simd_step(odd, "v") is None
+    y = ca.MX.sym("y")
+    assert simd_step(ca.Function("graph", [y], [ca.sin(y)]), "v") is None  # not an SXFunction
