@@ -43,7 +43,7 @@ from ..model.vehicle import VehicleModel, build_model
 from ..simulation.integrators import RK4, ButcherTableau
 from ..validation import check_instance, check_integer, check_number, check_state, check_vector
 from .current import OceanCurrent
-from .kernel import compile_disabled
+from .kernel import FunctionKernel, compile_disabled
 
 __all__ = ["DEFAULT_DISTURBANCE", "Plant", "PlantSegment", "make_plant_step"]
 
@@ -101,6 +101,7 @@ def make_plant_step(model: VehicleModel, tableau: ButcherTableau = RK4) -> ca.Fu
 
 _STEPS: BoundedCache[ca.Function] = BoundedCache(16)
 _KERNELS: BoundedCache[Any] = BoundedCache(16)
+_ACTUAL: BoundedCache[FunctionKernel] = BoundedCache(16)
 
 
 @dataclass
@@ -298,6 +299,12 @@ class Plant:
         self._numbers = np.array(model.numbers, dtype=float)
         self._current_at = model.parametric.derived.slice_of("current").start
         self._runner = _runner(model, self.compiled)
+        # the parametric Function (p an input): one library per structure, not per plant
+        self._p = np.array(model.p, dtype=float)
+        self._actual = _ACTUAL.get(
+            (model.structure, self.compiled),
+            lambda: FunctionKernel(model.parametric.actual_thrust, self.compiled),
+        )
         return self
 
     @property
@@ -308,8 +315,8 @@ class Plant:
     def actual_thrust(self, thrust: Any) -> np.ndarray:
         """The thrust acting on the hull now for a commanded ``thrust`` (after gain, offset,
         saturation; from the lag states with a lag), shape (n_thrusters,)."""
-        out = self.model_.actual_thrust(self.state_, np.asarray(thrust, dtype=float))
-        return np.asarray(out, dtype=float).reshape(-1)
+        out = self._actual(self.state_, np.asarray(thrust, dtype=float), self._p)[0]
+        return np.array(out, dtype=float).reshape(-1)
 
     def advance(self, thrust: Any, n_steps: int) -> PlantSegment:
         """Run ``n_steps`` steps of :attr:`dt_` under a commanded ``thrust`` held over them.
