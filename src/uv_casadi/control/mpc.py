@@ -44,6 +44,7 @@ returned lies within the bounds.
 from __future__ import annotations
 
 import ctypes
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -387,6 +388,85 @@ def _sweep_functions(m: int) -> list[ca.Function]:
     return [stage, block, back, rows, hblock]
 
 
+def _riccati_functions(m: int) -> list[ca.Function]:
+    """The stages of the Riccati recursion of the unconstrained QP, for ``m`` thrusters.
+
+    The QP's variables are the thrust changes ``du_k``; its state the
+    12-vector ``dx_k`` with ``dx_0 = e0`` and ``dx_{k+1} = A_k dx_k + B_k du_k + d_k``,
+    extended by the previous change ``du_{k-1}`` (``du_{-1} = 0``) for the
+    thrust-rate term: ``xi_k = [dx_k; du_{k-1}]`` (16 with 4 thrusters).  Its
+    cost is the condensed problem's, ``1/2 |dx_k + y_k|^2_Q`` per stage and
+    ``1/2 r |du_k + a_k|^2 + 1/2 s |du_k - du_{k-1} + b_k|^2`` per interval
+    (``y_k = x_k - r_k``, ``a_k = u_k - u^ref_k``, ``b_k = u_k - u_{k-1}``).
+
+    * ``mpc_riccati_stage(P, p, A, B, d, a, b, q, y, rs) -> (P_prev, p_prev, K, k)``:
+      the cost-to-go ``1/2 xi' P xi + p' xi`` of stage ``k + 1`` to stage ``k``'s,
+      with the minimiser ``du_k = K xi_k + k`` (a 4 x 4 Cholesky factorisation of
+      ``(r + s) I + G' P G``, ``G = [B; I]``), then stage ``k``'s own state cost
+      (weights ``q``, residual ``y``) added; ``rs = [r, s]``;
+    * ``mpc_riccati_forward(Xi, K, k, A, B, d) -> (Xi_next, DU)``: ``xi_k = Xi_k [e0; 1]``
+      carried forward under ``du_k = DU_k [e0; 1]``, ``DU_k = K Xi_k + [0 | k]``.
+    """
+    n = 12 + m
+    P, p = ca.SX.sym("P", n, n), ca.SX.sym("p", n)
+    A, B, d = ca.SX.sym("A", 12, 12), ca.SX.sym("B", 12, m), ca.SX.sym("d", 12)
+    a, b = ca.SX.sym("a", m), ca.SX.sym("b", m)
+    q, y, rs = ca.SX.sym("q", 12), ca.SX.sym("y", 12), ca.SX.sym("rs", 2)
+    r, s = rs[0], rs[1]
+    F = ca.diagcat(A, ca.SX(m, m))  # xi_{k+1} = F xi_k + G du_k + f
+    G = ca.vertcat(B, ca.SX.eye(m))
+    f = ca.vertcat(d, ca.SX(m, 1))
+    E = ca.vertcat(ca.SX(12, m), ca.SX.eye(m))  # du_{k-1} = E' xi_k
+    PG, pf = ca.mtimes(P, G), ca.mtimes(P, f) + p
+    huu = (r + s) * ca.SX.eye(m) + ca.mtimes(G.T, PG)
+    hux = ca.mtimes(PG.T, F) - s * E.T
+    hu = r * a + s * b + ca.mtimes(G.T, pf)
+    hxx = ca.mtimes(F.T, ca.mtimes(P, F)) + s * ca.mtimes(E, E.T)
+    hx = ca.mtimes(F.T, pf) - s * ca.mtimes(E, b)
+    # huu = L L' (Cholesky); M = L^-1 [hux | hu]
+    L = [[ca.SX(0) for _ in range(m)] for _ in range(m)]
+    for j in range(m):
+        diag = huu[j, j] - sum((L[j][c] * L[j][c] for c in range(j)), ca.SX(0))
+        L[j][j] = ca.sqrt(diag)
+        for i in range(j + 1, m):
+            off = huu[i, j] - sum((L[i][c] * L[j][c] for c in range(j)), ca.SX(0))
+            L[i][j] = off / L[j][j]
+    rhs = ca.horzcat(hux, hu)
+    rows: list[ca.SX] = []
+    for i in range(m):
+        acc = rhs[i, :]
+        for c in range(i):
+            acc = acc - L[i][c] * rows[c]
+        rows.append(acc / L[i][i])
+    M = ca.vertcat(*rows)  # (m, n + 1)
+    sol: list[ca.SX] = [ca.SX(0)] * m  # L' X = M, back substitution
+    for i in reversed(range(m)):
+        acc = M[i, :]
+        for c in range(i + 1, m):
+            acc = acc - L[c][i] * sol[c]
+        sol[i] = acc / L[i][i]
+    X = -ca.vertcat(*sol)
+    K, kff = X[:, :n], X[:, n]
+    Mx, mu = M[:, :n], M[:, n]
+    P_prev = hxx - ca.mtimes(Mx.T, Mx)
+    P_prev = 0.5 * (P_prev + P_prev.T) + ca.diagcat(ca.diag(q), ca.SX(m, m))
+    p_prev = hx - ca.mtimes(Mx.T, mu) + ca.vertcat(q * y, ca.SX(m, 1))
+    stage = ca.Function(
+        "mpc_riccati_stage", [P, p, A, B, d, a, b, q, y, rs],
+        [ca.densify(P_prev), ca.densify(p_prev), ca.densify(K), ca.densify(kff)],
+        ["P", "p", "A", "B", "d", "a", "b", "q", "y", "rs"], ["P_prev", "p_prev", "K", "k"],
+    )  # fmt: skip
+    Xi = ca.SX.sym("Xi", n, 13)
+    Kk, kk = ca.SX.sym("K", m, n), ca.SX.sym("k", m)
+    DU = ca.mtimes(Kk, Xi) + ca.horzcat(ca.SX(m, 12), kk)
+    Xi_next = ca.mtimes(F, Xi) + ca.mtimes(G, DU) + ca.horzcat(ca.SX(n, 12), f)
+    fwd = ca.Function(
+        "mpc_riccati_forward", [Xi, Kk, kk, A, B, d], [ca.densify(Xi_next), ca.densify(DU)],
+        ["Xi", "K", "k", "A", "B", "d"], ["Xi_next", "DU"],
+    )  # fmt: skip
+    return [stage, fwd]
+
+
 _DRIVERS = r"""
 /* uv_casadi: loops over the functions above, their pointers shifted interval by interval;
    arg, res, iw, w are work arrays as large as the largest function's (*_work). */
@@ -478,6 +558,65 @@ int uv_mpc_condensed(casadi_int n, casadi_int m, const casadi_real* b, const cas
   }
   return 0;
 }
+
+/* The Riccati recursion of the unconstrained QP (mpc_riccati_stage, k = n-1..0) from the
+   last stage's cost, diag(q_n) and q_n y_n: the gains kg (n column-major m x (12 + m)
+   blocks) and kf (n m-vectors) of du_k = K_k [dx_k; du_{k-1}] + k_k.  q, y: n + 1 rows of
+   12 (stage k's weights and residual; row 0 unused); ua, ub: n rows of m; rs = [r, s];
+   pp holds 2 ((12 + m)^2 + 12 + m) numbers. */
+int uv_mpc_riccati(casadi_int n, casadi_int m, const casadi_real* a, const casadi_real* b,
+                   const casadi_real* d, const casadi_real* ua, const casadi_real* ub,
+                   const casadi_real* q, const casadi_real* y, const casadi_real* rs,
+                   casadi_real* pp, casadi_real* kg, casadi_real* kf,
+                   const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w) {
+  casadi_int k, r, nn = 12 + m, blk = nn * nn;
+  casadi_real *pc = pp, *vc = pp + blk, *pn = vc + nn, *vn = pn + blk, *t;
+  for (r = 0; r < blk; ++r) pc[r] = 0.0;
+  for (r = 0; r < nn; ++r) vc[r] = 0.0;
+  for (r = 0; r < 12; ++r) {
+    pc[r * nn + r] = q[12 * n + r];
+    vc[r] = q[12 * n + r] * y[12 * n + r];
+  }
+  for (k = n - 1; k >= 0; --k) {
+    arg[0] = pc; arg[1] = vc; arg[2] = a + 144 * k; arg[3] = b + 12 * m * k;
+    arg[4] = d + 12 * k; arg[5] = ua + m * k; arg[6] = ub + m * k; arg[7] = q + 12 * k;
+    arg[8] = y + 12 * k; arg[9] = rs;
+    res[0] = pn; res[1] = vn; res[2] = kg + m * nn * k; res[3] = kf + m * k;
+    if (mpc_riccati_stage(arg, res, iw, w, 0)) return 1;
+    t = pc; pc = pn; pn = t;
+    t = vc; vc = vn; vn = t;
+  }
+  return 0;
+}
+
+/* The unconstrained QP's solution for the state change e0 at stage 0: du_k (n rows of m)
+   and dx_k (n + 1 rows of 12, dx_0 = e0), dx_{k+1} = A_k dx_k + B_k du_k + d_k; kg, kf as
+   uv_mpc_riccati's, a, b, d as uv_mpc_intervals' and the gaps. */
+int uv_mpc_rollout(casadi_int n, casadi_int m, const casadi_real* e0, const casadi_real* kg,
+                   const casadi_real* kf, const casadi_real* a, const casadi_real* b,
+                   const casadi_real* d, casadi_real* dx, casadi_real* du) {
+  casadi_int k, r, c, nn = 12 + m;
+  const casadi_real *kk, *ak, *bk;
+  casadi_real acc;
+  for (r = 0; r < 12; ++r) dx[r] = e0[r];
+  for (k = 0; k < n; ++k) {
+    kk = kg + m * nn * k;
+    for (r = 0; r < m; ++r) {
+      acc = kf[m * k + r];
+      for (c = 0; c < 12; ++c) acc += kk[c * m + r] * dx[12 * k + c];
+      if (k > 0) for (c = 0; c < m; ++c) acc += kk[(12 + c) * m + r] * du[m * (k - 1) + c];
+      du[m * k + r] = acc;
+    }
+    ak = a + 144 * k; bk = b + 12 * m * k;
+    for (r = 0; r < 12; ++r) {
+      acc = d[12 * k + r];
+      for (c = 0; c < 12; ++c) acc += ak[c * 12 + r] * dx[12 * k + c];
+      for (c = 0; c < m; ++c) acc += bk[c * 12 + r] * du[m * k + c];
+      dx[12 * (k + 1) + r] = acc;
+    }
+  }
+  return 0;
+}
 """
 """C loops over the interval and sweep Functions (``UV_INTERVAL`` is the interval Function's
 name): one ctypes call per recursion instead of one per interval."""
@@ -513,9 +652,10 @@ class IntervalKernel:
         self.n_num = function.size1_in(3)
         self._lib: Any = None
         self._maps: dict[int, ca.Function] = {}
+        self._local = threading.local()
         want = (not compile_disabled()) if compiled is None else bool(compiled)
         if want:
-            funcs = [function, *_sweep_functions(self.m)]
+            funcs = [function, *_sweep_functions(self.m), *_riccati_functions(self.m)]
             name = function.name()
             try:
                 self._lib, sizes = load_library(
@@ -534,9 +674,12 @@ class IntervalKernel:
             for fn, args in ((lib.uv_mpc_intervals, [i, i] + [p] * 7),
                              (lib.uv_mpc_forward, [i, i] + [p] * 5),
                              (lib.uv_mpc_backward, [i] + [p] * 5),
-                             (lib.uv_mpc_condensed, [i, i] + [p] * 8)):  # fmt: skip
+                             (lib.uv_mpc_condensed, [i, i] + [p] * 8),
+                             (lib.uv_mpc_riccati, [i, i] + [p] * 11)):  # fmt: skip
                 fn.restype = ctypes.c_int
                 fn.argtypes = [*args, p, p, p, p]
+            lib.uv_mpc_rollout.restype = ctypes.c_int
+            lib.uv_mpc_rollout.argtypes = [i, i] + [p] * 8
 
     @property
     def is_compiled(self) -> bool:
@@ -544,12 +687,17 @@ class IntervalKernel:
         return self._lib is not None
 
     def _scratch(self) -> tuple[list[np.ndarray], list[int]]:
-        """The C functions' work arrays (arg, res, iw, w), a call's own: the kernel is
-        shared by every controller of a process, and ctypes releases the GIL."""
-        n_arg, n_res, n_iw, n_w = self._sizes
-        bufs = [np.empty(n_arg, np.uintp), np.empty(n_res, np.uintp),
-                np.empty(n_iw, np.int64), np.empty(n_w)]  # fmt: skip
-        return bufs, [b.ctypes.data for b in bufs]
+        """The C functions' work arrays (arg, res, iw, w), a thread's own: the kernel is
+        shared by every controller of a process, and ctypes releases the GIL.  Made once
+        per thread (allocating them cost about 35 us a call)."""
+        local = self._local
+        work = getattr(local, "work", None)
+        if work is None:
+            n_arg, n_res, n_iw, n_w = self._sizes
+            bufs = [np.empty(n_arg, np.uintp), np.empty(n_res, np.uintp),
+                    np.empty(n_iw, np.int64), np.empty(n_w)]  # fmt: skip
+            work = local.work = (bufs, [b.ctypes.data for b in bufs])
+        return work
 
     def raw(
         self, X: np.ndarray, U: np.ndarray, h: float, numbers: np.ndarray
@@ -628,6 +776,43 @@ class IntervalKernel:
         if self._lib.uv_mpc_condensed(N, m, *ptrs, *work):
             raise RuntimeError("compiled mpc_condensed: evaluation failed")
         return H, rhs
+
+    def riccati(
+        self, A: np.ndarray, B: np.ndarray, d: np.ndarray, ua: np.ndarray, ub: np.ndarray,
+        q: np.ndarray, y: np.ndarray, r: float, s: float,
+    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """The gains of the unconstrained QP's minimiser (:func:`_riccati_functions`).
+
+        A, B as :meth:`raw`'s, the gaps d (N, 12), ``ua = u - u^ref`` and
+        ``ub = u_k - u_{k-1}`` (N, m), the stages' weights q and residuals y
+        (N + 1, 12; row 0 unused), the thrust and thrust-rate weights r, s.
+        Returns K (N, (12 + m) m), column-major m x (12 + m) blocks, and k (N, m).
+        """
+        N, m = d.shape[0], self.m
+        nn = 12 + m
+        K, k = np.empty((N, m * nn)), np.empty((N, m))
+        pp = np.empty(2 * (nn * nn + nn))
+        rs = np.array([float(r), float(s)])
+        arrays = [np.ascontiguousarray(v, dtype=float) for v in (A, B, d, ua, ub, q, y)]
+        ptrs = [v.ctypes.data for v in (*arrays, rs, pp, K, k)]
+        _bufs, work = self._scratch()
+        if self._lib.uv_mpc_riccati(N, m, *ptrs, *work):
+            raise RuntimeError("compiled mpc_riccati: evaluation failed")
+        return K, k
+
+    def rollout(
+        self, e0: np.ndarray, K: np.ndarray, k: np.ndarray, A: np.ndarray, B: np.ndarray,
+        d: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """The state changes dx (N + 1, 12) and thrust changes du (N, m) of :meth:`riccati`'s
+        gains from ``dx_0 = e0`` (A, B, d as for :meth:`riccati`; contiguous)."""
+        N, m = k.shape[0], self.m
+        dx, du = np.empty((N + 1, 12)), np.empty((N, m))
+        e0 = np.ascontiguousarray(e0, dtype=float)
+        ptrs = [v.ctypes.data for v in (e0, K, k, A, B, d, dx, du)]
+        if self._lib.uv_mpc_rollout(N, m, *ptrs):
+            raise RuntimeError("compiled mpc_rollout: evaluation failed")
+        return dx, du
 
     def __call__(
         self, X: np.ndarray, U: np.ndarray, h: float, numbers: np.ndarray
@@ -828,18 +1013,23 @@ class NonlinearMPC:
         return float(self._qbar @ (e * e) + self._r * np.sum((u - ref_U.reshape(-1)) ** 2)
                      + self._s * (du @ du))  # fmt: skip
 
-    def _linearise(self, X: np.ndarray, U: np.ndarray, numbers: np.ndarray) -> dict[str, Any]:
+    def _linearise(
+        self, X: np.ndarray, U: np.ndarray, numbers: np.ndarray, raw: Any = None
+    ) -> dict[str, Any]:
         """Shooting gaps, Jacobians and the forward sensitivities of the states to the thrusts.
 
         ``Phi[k] = d x_k / d e0``, ``c[k]`` the state change the gaps make and
         ``Gam[k] = d x_k / d u`` (block-lower-triangular) follow one recursion,
         ``[Phi | c | Gam]_{k+1} = A_k [Phi | c | Gam]_k + [0 | d_k | B_k in block k]``,
         carried as one (12, 13 + m N) array per stage: one product per interval.
+        ``raw``: :meth:`IntervalKernel.raw`'s outputs at ``X, U``, if already computed.
         """
         N, m = self.options.intervals, self.n_thrusters
         kern = self._kernel
         if kern.is_compiled:  # the recursion in C; every array below a view of its blocks
-            nxt, A_raw, B_raw = kern.raw(X[:-1], U, self.options.interval, numbers)
+            if raw is None:
+                raw = kern.raw(X[:-1], U, self.options.interval, numbers)
+            nxt, A_raw, B_raw = raw
             d = nxt - X[1:]  # (N, 12): the shooting gaps
             phic, g = kern.forward(A_raw, B_raw, d)
             return {"A": A_raw.reshape(N, 12, 12).transpose(0, 2, 1), "A_raw": A_raw,
@@ -894,7 +1084,7 @@ class NonlinearMPC:
             t + self.options.interval * np.arange(self.options.intervals + 1), heading,
             float(X[0, 5]),
         )  # fmt: skip
-        cond = self._condense(X, U, ref_X, ref_U, numbers)
+        cond = self._subproblem(X, U, ref_X, ref_U, numbers)
         gap = cond["lin"]["gap"]
         reseeded = self._X is not None and not (np.isfinite(gap) and gap <= GAP_RESEED)
         if reseeded:  # the iterate left the model: its states from its first node, afresh
@@ -902,25 +1092,88 @@ class NonlinearMPC:
             X = self._simulate(x0, U, numbers)
             if not np.all(np.isfinite(X)):
                 X = self._simulate(ref_X[0], ref_U, numbers)
-            cond = self._condense(X, U, ref_X, ref_U, numbers)
+            cond = self._subproblem(X, U, ref_X, ref_U, numbers)
         self._prepared = {
             "t": float(t), "current": c, "numbers": numbers, "X": X, "U": U,
             "ref_X": ref_X, "ref_U": ref_U, "first": self._X is None, "lin": cond,
             "reseeded": reseeded, "time": time.perf_counter() - wall0,
         }  # fmt: skip
 
-    def _condense(
-        self, X: np.ndarray, U: np.ndarray, ref_X: np.ndarray, ref_U: np.ndarray,
-        numbers: np.ndarray,
-    ) -> dict[str, Any]:  # fmt: skip
-        opts = self.options
-        N, m = opts.intervals, self.n_thrusters
-        # angles of the reference on the same turn as the iterate
+    @staticmethod
+    def _unwrapped(ref_X: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """The reference's angles on the same turn as the iterate's (a copy)."""
         ref_X = ref_X.copy()
         for j in (3, 5):
             shift = ref_X[0, j] - unwrap_near(ref_X[0, j], X[0, j])
             ref_X[:, j] -= shift
-        lin = self._linearise(X, U, numbers)
+        return ref_X
+
+    def _subproblem(
+        self, X: np.ndarray, U: np.ndarray, ref_X: np.ndarray, ref_U: np.ndarray,
+        numbers: np.ndarray,
+    ) -> dict[str, Any]:  # fmt: skip
+        """The QP of an SQP iteration at ``X, U``: its Riccati gains where that is enough.
+
+        Compiled and without constraint rows (no depth window, rate bound or
+        obstacle), the unconstrained minimiser comes from the Riccati
+        recursion (:func:`_riccati_functions`, O(N) in the intervals, where the
+        condensing and its Cholesky factorisation are O(N^2) and O(N^3)); the
+        condensed problem (:meth:`_condense`) is built only when that
+        minimiser leaves a thrust bound (:meth:`_full`).
+        """
+        kern = self._kernel
+        if not kern.is_compiled or self._n_rows:
+            return self._condense(X, U, ref_X, ref_U, numbers)
+        opts = self.options
+        N, m = opts.intervals, self.n_thrusters
+        ref_X = self._unwrapped(ref_X, X)
+        raw = kern.raw(X[:-1], U, opts.interval, numbers)
+        nxt, A_raw, B_raw = raw
+        d = nxt - X[1:]
+        q = np.zeros((N + 1, 12))
+        q[1:] = self._qbar.reshape(N, 12)
+        y = np.zeros((N + 1, 12))
+        y[1:] = X[1:] - ref_X[1:]
+        ub = np.empty((N, m))
+        ub[0] = U[0] - self._u_prev
+        ub[1:] = U[1:] - U[:-1]
+        with np.errstate(over="ignore", invalid="ignore"):
+            K, k = kern.riccati(A_raw, B_raw, d, U - ref_U, ub, q, y, self._r, self._s)
+        return {
+            "riccati": (K, k), "raw": raw, "d": d,
+            "finite": bool(np.isfinite(K).all() and np.isfinite(k).all()),
+            "lin": {"gap": float(np.abs(d).max())}, "args": (X, U, ref_X, ref_U, numbers),
+            "full": None, "rollout": None,
+        }  # fmt: skip
+
+    def _full(self, cond: dict[str, Any]) -> dict[str, Any]:
+        """The condensed problem of a :meth:`_subproblem` (itself when it is one already)."""
+        if "riccati" not in cond:
+            return cond
+        if cond["full"] is None:
+            X, U, ref_X, ref_U, numbers = cond["args"]
+            cond["full"] = self._condense(X, U, ref_X, ref_U, numbers, raw=cond["raw"])
+        full: dict[str, Any] = cond["full"]
+        return full
+
+    def _state_change(self, cond: dict[str, Any], e0: np.ndarray, du: np.ndarray) -> np.ndarray:
+        """``Phi e0 + Gamma du + c`` (N + 1, 12): the linearised states' change for ``e0, du``."""
+        done = cond.get("rollout")
+        if done is not None and done[0] is du:  # the Riccati minimiser's own
+            dx: np.ndarray = done[1]
+            return dx
+        lin = self._full(cond)["lin"]
+        out: np.ndarray = lin["Phi"] @ e0 + lin["Gam"] @ du + lin["c"]
+        return out
+
+    def _condense(
+        self, X: np.ndarray, U: np.ndarray, ref_X: np.ndarray, ref_U: np.ndarray,
+        numbers: np.ndarray, raw: Any = None,
+    ) -> dict[str, Any]:  # fmt: skip
+        opts = self.options
+        N, m = opts.intervals, self.n_thrusters
+        ref_X = self._unwrapped(ref_X, X)  # angles of the reference on the iterate's turn
+        lin = self._linearise(X, U, numbers, raw)
         A, Phi, Gam = lin["A"], lin["Phi"], lin["Gam"]
         Q = self._qbar.reshape(N, 12)  # stage k + 1's weights in row k
         y = X[1:] + lin["c"][1:] - ref_X[1:]  # (N, 12): the state residuals at e0 = 0, du = 0
@@ -1011,6 +1264,17 @@ class NonlinearMPC:
         u_bar = U.reshape(-1)
         lbx = self._lbx_all - u_bar
         ubx = self._ubx_all - u_bar
+        if "riccati" in cond:  # no constraint rows: the Riccati minimiser, if it keeps the bounds
+            if cond["finite"]:
+                gains, feed = cond["riccati"]
+                _, A_raw, B_raw = cond["raw"]
+                dx, du_mat = self._kernel.rollout(e0, gains, feed, A_raw, B_raw, cond["d"])
+                du = du_mat.reshape(-1)
+                tol = 1e-9
+                if np.all(np.isfinite(du)) and np.all(du >= lbx - tol) and np.all(du <= ubx + tol):
+                    cond["rollout"] = (du, dx)
+                    return du, True
+            cond = self._full(cond)
         if not cond["finite"]:
             return np.zeros(m * self.options.intervals), False
         shift = cond["A_x"] @ e0
@@ -1063,7 +1327,7 @@ class NonlinearMPC:
         J = np.inf
         if searching:
             X = self._simulate(x_hat, U, prep["numbers"])
-            cond = self._condense(X, U, prep["ref_X"], prep["ref_U"], prep["numbers"])
+            cond = self._subproblem(X, U, prep["ref_X"], prep["ref_U"], prep["numbers"])
             J = self._cost(X, U, prep["ref_X"], prep["ref_U"])
         budget = opts.first_iterations if prep["first"] else (
             1 if opts.method == "rti" else opts.max_iterations)  # fmt: skip
@@ -1095,9 +1359,8 @@ class NonlinearMPC:
                 X, U, J = X_try, U_try, J_try
                 du = alpha * du
             else:
-                lin = cond["lin"]
                 U = U + du.reshape(N, m)
-                X = X + (lin["Phi"] @ e0 + lin["Gam"] @ du + lin["c"])
+                X = X + self._state_change(cond, e0, du)
             if float(np.abs(du).max(initial=0.0)) < opts.tolerance:
                 converged = True
                 break
@@ -1106,7 +1369,7 @@ class NonlinearMPC:
             ):
                 break
             if iterations < budget:
-                cond = self._condense(X, U, prep["ref_X"], prep["ref_U"], prep["numbers"])
+                cond = self._subproblem(X, U, prep["ref_X"], prep["ref_U"], prep["numbers"])
         feedback_time = time.perf_counter() - wall0
         total = prep["time"] + feedback_time
         if status == STATUS_OK and opts.deadline is not None and total > opts.deadline:

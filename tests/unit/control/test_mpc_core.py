@@ -311,3 +311,47 @@ def test_a_hessian_indefinite_by_rounding_is_regularised_for_the_qp(mpc: Nonline
     free = (du > mpc.thrust_min[0] + 1e-6) & (du < mpc.thrust_max[0] - 1e-6)
     grad = Hr @ du + g  # stationary in the free directions
     assert np.abs(grad[free]).max() < 1e-6 * np.abs(Hr).max()
+
+
+def test_the_riccati_minimiser_is_the_condensed_one(mpc: NonlinearMPC) -> None:
+    """Without constraint rows, the Riccati recursion's thrust and state changes are the
+    condensed problem's Cholesky step, ``k0 + K e0`` and ``Phi e0 + Gamma du + c``; where a
+    bound binds, the step falls back to the condensed QP."""
+    if not mpc._kernel.is_compiled:
+        pytest.skip("no C compiler")
+    rng = np.random.default_rng(3)
+    N, m = mpc.options.intervals, mpc.n_thrusters
+    X = 0.1 * rng.standard_normal((N + 1, 12))
+    X[:, 5] += 2 * np.pi  # the iterate a turn away from the reference: the same unwrapping
+    U = rng.standard_normal((N, m))
+    ref_X, ref_U = 0.1 * rng.standard_normal((N + 1, 12)), 0.5 * rng.standard_normal((N, m))
+    numbers = np.array(mpc.euler.numbers)
+    mpc._u_prev = rng.standard_normal(m)
+    bounds = mpc._lbx_all, mpc._ubx_all
+    try:
+        fast = mpc._subproblem(X, U, ref_X, ref_U, numbers)
+        assert "riccati" in fast and fast["finite"]
+        full = mpc._condense(X, U, ref_X, ref_U, numbers)
+        lin = full["lin"]
+        for scale in (0.0, 0.01):
+            e0 = scale * rng.standard_normal(12)
+            du, ok = mpc._qp_step(fast, U, e0)
+            want = full["k0"] + full["K"] @ e0
+            assert ok and fast["full"] is None  # no bound binds: no condensing
+            assert np.allclose(du, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+            dx = mpc._state_change(fast, e0, du)
+            want_dx = lin["Phi"] @ e0 + lin["Gam"] @ du + lin["c"]
+            assert np.allclose(dx, want_dx, rtol=1e-9, atol=1e-9 * np.abs(want_dx).max())
+        # bounds 1 N around the iterate bind: the condensed QP's solution, within them
+        mpc._lbx_all, mpc._ubx_all = U.reshape(-1) - 1.0, U.reshape(-1) + 1.0
+        e0 = 0.05 * rng.standard_normal(12)
+        du, ok = mpc._qp_step(fast, U, e0)
+        ref_du, ref_ok = mpc._qp_step(full, U, e0)
+        assert ok and ref_ok and fast["full"] is not None
+        assert np.abs(du).max() <= 1.0 + 1e-9 and np.isclose(np.abs(du).max(), 1.0)
+        assert np.allclose(du, ref_du, atol=1e-9)
+        assert np.allclose(mpc._state_change(fast, e0, du),
+                           lin["Phi"] @ e0 + lin["Gam"] @ du + lin["c"], atol=1e-9)  # fmt: skip
+    finally:
+        mpc._lbx_all, mpc._ubx_all = bounds
+        mpc.reset()
