@@ -352,6 +352,37 @@ def _interval_function(model: VehicleModel, substeps: int) -> ca.Function:
     )  # fmt: skip
 
 
+def _states_function(interval: ca.Function, substeps: int) -> ca.Function:
+    """``mpc_states_<s>(state, thrust, h, numbers) -> next_state``: an interval without Jacobians.
+
+    The next state of :func:`_interval_function`'s sub-step alone (its own
+    expressions, so the same numbers bit for bit), for rollouts that need no
+    sensitivities (:meth:`NonlinearMPC._simulate`).
+    """
+    sub = _substep_function_of(interval)
+    ins = sub.sx_in()
+    only = ca.Function("mpc_substep_state", ins, [sub.call(ins)[0]], sub.name_in(),
+                       ["next_state"])  # fmt: skip
+    m, n_num = interval.size1_in(1), interval.size1_in(3)
+    x, u = ca.MX.sym("state", 12), ca.MX.sym("thrust", m)
+    h, numbers = ca.MX.sym("h"), ca.MX.sym("numbers", n_num)
+    xn = x
+    for _ in range(substeps):
+        xn = only(xn, u, h / substeps, numbers)
+    return ca.Function(f"mpc_states_{substeps}", [x, u, h, numbers], [xn],
+                       ["state", "thrust", "h", "numbers"], ["next_state"])  # fmt: skip
+
+
+def _substep_function_of(interval: ca.Function) -> ca.Function:
+    """The sub-step Function an interval Function of :func:`_interval_function` calls."""
+    for i in range(interval.n_instructions()):
+        if interval.instruction_id(i) == ca.OP_CALL:
+            fn: ca.Function = interval.instruction_MX(i).which_function()
+            if fn.name() == "mpc_substep":
+                return fn
+    raise RuntimeError(f"internal error: {interval.name()} calls no mpc_substep")
+
+
 def _sweep_functions(m: int) -> list[ca.Function]:
     """The stages of the condensing's two recursions, for ``m`` thrusters.
 
@@ -559,6 +590,20 @@ int uv_mpc_condensed(casadi_int n, casadi_int m, const casadi_real* b, const cas
   return 0;
 }
 
+/* States x_{k+1} = F(x_k, u_k) from x_0 (x: n + 1 rows of 12, the first given), without
+   Jacobians (UV_STATES is the states Function's name) */
+int uv_mpc_simulate(casadi_int n, casadi_int m, casadi_real* x, const casadi_real* u,
+                    const casadi_real* h, const casadi_real* numbers, const casadi_real** arg,
+                    casadi_real** res, casadi_int* iw, casadi_real* w) {
+  casadi_int k;
+  for (k = 0; k < n; ++k) {
+    arg[0] = x + 12 * k; arg[1] = u + m * k; arg[2] = h; arg[3] = numbers;
+    res[0] = x + 12 * (k + 1);
+    if (UV_STATES(arg, res, iw, w, 0)) return 1;
+  }
+  return 0;
+}
+
 /* The Riccati recursion of the unconstrained QP (mpc_riccati_stage, k = n-1..0) from the
    last stage's cost, diag(q_n) and q_n y_n: the gains kg (n column-major m x (12 + m)
    blocks) and kf (n m-vectors) of du_k = K_k [dx_k; du_{k-1}] + k_k.  q, y: n + 1 rows of
@@ -639,15 +684,21 @@ class IntervalKernel:
         ``mpc_interval`` of :func:`_interval_function`.
     compiled : bool or None
         As :class:`~uv_casadi.closedloop.kernel.FunctionKernel`.
+    substeps : int
+        The RK4 sub-steps ``function`` takes (for its Jacobian-free twin,
+        :func:`_states_function`).
     """
 
-    def __init__(self, function: ca.Function, compiled: bool | None = None) -> None:
+    def __init__(
+        self, function: ca.Function, compiled: bool | None = None, substeps: int = 1
+    ) -> None:
         import warnings
 
         from ..closedloop.kernel import compile_disabled, load_library
         from ..errors import CompilationError, CompilerWarning
 
         self.function = function
+        self.states = _states_function(function, substeps)
         self.m = function.size1_in(1)
         self.n_num = function.size1_in(3)
         self._lib: Any = None
@@ -655,12 +706,12 @@ class IntervalKernel:
         self._local = threading.local()
         want = (not compile_disabled()) if compiled is None else bool(compiled)
         if want:
-            funcs = [function, *_sweep_functions(self.m), *_riccati_functions(self.m)]
+            funcs = [function, self.states, *_sweep_functions(self.m),
+                     *_riccati_functions(self.m)]  # fmt: skip
             name = function.name()
+            defines = f"#define UV_INTERVAL {name}\n#define UV_STATES {self.states.name()}\n"
             try:
-                self._lib, sizes = load_library(
-                    funcs, f"uv_{name}", f"#define UV_INTERVAL {name}\n{_DRIVERS}"
-                )
+                self._lib, sizes = load_library(funcs, f"uv_{name}", defines + _DRIVERS)
             except CompilationError as exc:
                 warnings.warn(
                     f"no C compiler could build {name} ({exc}); "
@@ -675,7 +726,8 @@ class IntervalKernel:
                              (lib.uv_mpc_forward, [i, i] + [p] * 5),
                              (lib.uv_mpc_backward, [i] + [p] * 5),
                              (lib.uv_mpc_condensed, [i, i] + [p] * 8),
-                             (lib.uv_mpc_riccati, [i, i] + [p] * 11)):  # fmt: skip
+                             (lib.uv_mpc_riccati, [i, i] + [p] * 11),
+                             (lib.uv_mpc_simulate, [i, i] + [p] * 4)):  # fmt: skip
                 fn.restype = ctypes.c_int
                 fn.argtypes = [*args, p, p, p, p]
             lib.uv_mpc_rollout.restype = ctypes.c_int
@@ -777,6 +829,27 @@ class IntervalKernel:
             raise RuntimeError("compiled mpc_condensed: evaluation failed")
         return H, rhs
 
+    def simulate(self, x0: np.ndarray, U: np.ndarray, h: float, numbers: np.ndarray) -> np.ndarray:
+        """States (N + 1, 12) from ``x0`` under the thrusts ``U`` (N, m), no Jacobians."""
+        N = U.shape[0]
+        X = np.empty((N + 1, 12))
+        X[0] = x0
+        if self._lib is None:
+            fn = self._maps.get(-N)
+            if fn is None:
+                fn = self._maps[-N] = self.states.mapaccum("mpc_rollout", N, [0], [0])
+            X[1:] = np.asarray(fn(x0, U.T, h, numbers)).T
+            return X
+        U = np.ascontiguousarray(U, dtype=float)
+        h_arr = np.array([float(h)])
+        numbers = np.ascontiguousarray(numbers, dtype=float)
+        _bufs, work = self._scratch()
+        if self._lib.uv_mpc_simulate(
+            N, self.m, *[a.ctypes.data for a in (X, U, h_arr, numbers)], *work
+        ):
+            raise RuntimeError(f"compiled {self.states.name()}: evaluation failed")
+        return X
+
     def riccati(
         self, A: np.ndarray, B: np.ndarray, d: np.ndarray, ua: np.ndarray, ub: np.ndarray,
         q: np.ndarray, y: np.ndarray, r: float, s: float,
@@ -840,7 +913,9 @@ _KERNELS: BoundedCache[IntervalKernel] = BoundedCache(16)
 def _kernel_for(model: VehicleModel, substeps: int, compiled: bool | None) -> IntervalKernel:
     """One :class:`IntervalKernel` per (structure, sub-steps, compiled) in a process."""
     key = (model.parametric.structure, substeps, compiled)
-    return _KERNELS.get(key, lambda: IntervalKernel(_interval_function(model, substeps), compiled))
+    return _KERNELS.get(
+        key, lambda: IntervalKernel(_interval_function(model, substeps), compiled, substeps)
+    )
 
 
 class NonlinearMPC:
@@ -993,12 +1068,8 @@ class NonlinearMPC:
 
     def _simulate(self, x0: np.ndarray, U: np.ndarray, numbers: np.ndarray) -> np.ndarray:
         """States from ``x0`` under the thrusts ``U`` (N, m) through the shooting map."""
-        X = np.empty((U.shape[0] + 1, 12))
-        X[0] = x0
-        h = self.options.interval
-        for k in range(U.shape[0]):
-            X[k + 1] = self._kernel(X[k : k + 1], U[k : k + 1], h, numbers)[0][0]
-        return X
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self._kernel.simulate(x0, U, self.options.interval, numbers)
 
     def _cost(self, X: np.ndarray, U: np.ndarray, ref_X: np.ndarray, ref_U: np.ndarray) -> float:
         """The tracking objective of states (N + 1, 12) and thrusts (N, m)."""
