@@ -11,9 +11,9 @@ first whose constants a run's numbers have, exactly, else the general step.
 A second entry point runs a chunk of cases (each with its own start, thrust
 rows and numbers) one after another in one call, Python's lock released
 throughout (:meth:`CompiledRollout.run_batch`, for the batch runner); in a
-library made for batches, it runs :data:`SIMD_LANES` cases of a variant side by
-side, each lane of a vector one case, with each case's bits
-(:func:`simd_step`).
+library made for batches, it runs the cases of a variant side by side, each
+lane of a vector one case (four in AVX2's registers on x86-64 processors that
+have it, two elsewhere), with each case's bits (:func:`simd_step`).
 
 The library is cached on disk under a name made from the SHA-256 of its
 source and the compiler flags, so only the first process that needs it pays
@@ -98,7 +98,24 @@ static const double uv_fixed_value[] = {{ {val} }};
    library made for batches (compile_rollout(..., batch=True)). */
 #if (defined(__GNUC__) || defined(__clang__)) && {vector}
 #define UV_SIMD 1
-#define UV_L {lanes}
+#define UV_MAGNITUDE 0x7fffffffffffffffLL  /* all bits but the sign's */
+#if defined(__x86_64__) || defined(__i386__)
+/* four lanes in AVX2's 256-bit registers: the code on vectors is compiled for AVX2 alone
+   (not the rest of the library) and runs only where the processor has it; elsewhere the
+   cases run one by one */
+#define UV_L 4
+#define UV_TARGET __attribute__((target("avx2")))
+#define UV_CPU_OK __builtin_cpu_supports("avx2")
+#define UV_C(c) ((uv_v){{c, c, c, c}})
+#define UV_ABS ((uv_vi){{UV_MAGNITUDE, UV_MAGNITUDE, UV_MAGNITUDE, UV_MAGNITUDE}})
+#else
+/* two lanes: one 128-bit register of NEON (AArch64) and the like */
+#define UV_L 2
+#define UV_TARGET
+#define UV_CPU_OK 1
+#define UV_C(c) ((uv_v){{c, c}})
+#define UV_ABS ((uv_vi){{UV_MAGNITUDE, UV_MAGNITUDE}})
+#endif
 typedef double uv_v __attribute__((vector_size(8 * UV_L)));
 typedef long long uv_vi __attribute__((vector_size(8 * UV_L)));
 typedef void (*uv_simd_t)(const uv_v* const*, uv_v* const*);
@@ -204,11 +221,12 @@ CASADI_SYMBOL_EXPORT long long uv_rollout(const double* thrust, double dt, long 
    vector is case cases[l] (the lanes past `lanes` repeat case cases[0], their results
    dropped).  Each lane does the scalar step's operations in the same order, so each case's
    rows are those of its own uv_rollout, to the bit; done and extent as uv_rollout_batch. */
-static void uv_group(long long v, int lanes, const long long* cases, const double* thrust,
-                     long long thrust_stride, double dt, long long n, const double* state0,
-                     long long state0_stride, const double* numbers, long long numbers_stride,
-                     double* euler, long long euler_stride, double* work, int wrap,
-                     long long watch, double* extent, long long* done) {{
+static UV_TARGET void uv_group(long long v, int lanes, const long long* cases,
+                               const double* thrust, long long thrust_stride, double dt,
+                               long long n, const double* state0, long long state0_stride,
+                               const double* numbers, long long numbers_stride,
+                               double* euler, long long euler_stride, double* work, int wrap,
+                               long long watch, double* extent, long long* done) {{
   uv_v xa[UV_NX], xb[UV_NX], f[UV_NU], y[UV_NY], h, num[UV_NN > 0 ? UV_NN : 1];
   const double* thr[UV_L];
   double* row[UV_L];
@@ -280,8 +298,8 @@ static void uv_group(long long v, int lanes, const long long* cases, const doubl
    ((n + 1) * NX doubles) holds the model states of the case running, and the next
    overwrites them.  Where skip is not NULL, the cases with skip[i] != 0 are not run (done[i]
    = 0, their rows untouched).  done[i] receives case i's uv_rollout return, and with watch
-   >= 0, extent[i] its extent.  Where the compiler has vector types, the cases of a variant
-   run UV_L side by side (uv_group), to the same bits. */
+   >= 0, extent[i] its extent.  Where the compiler has vector types (and the processor the
+   instructions), the cases of a variant run UV_L side by side (uv_group), to the same bits. */
 CASADI_SYMBOL_EXPORT void uv_rollout_batch(long long count, const double* thrust,
                                           long long thrust_stride, double dt, long long n,
                                           const double* state0, long long state0_stride,
@@ -291,7 +309,7 @@ CASADI_SYMBOL_EXPORT void uv_rollout_batch(long long count, const double* thrust
                                           double* extent, long long* done) {{
   for (long long i = 0; i < count; ++i) done[i] = -2;  /* not run yet */
 #if UV_SIMD
-  if (numbers) {{
+  if (numbers && UV_CPU_OK) {{
     for (long long v = 0; v < UV_NV; ++v) {{
       if (!uv_simd_steps[v]) continue;
       long long cases[UV_L];
@@ -351,12 +369,6 @@ def _compiler() -> str:
     raise CompilationError("no C compiler found (set CC, or install gcc)")
 
 
-SIMD_LANES = 2
-"""Cases a batch runs side by side in the vector form of a step (:func:`simd_step`): two
-doubles fill one SSE2 (x86-64) or NEON (AArch64) register; on this machine (AMD EPYC, gcc 12,
--O2) the full model's case-step took 0.40x the scalar loop's time at 2 lanes, 0.42x at 4 and
-0.43x at 8, and 4 lanes doubled the compilation (13 s against 6 s; 4 s without vectors)."""
-
 # operations on vectors (uv_v) as C's operators do them on each lane; "x" and "y" the operands
 _VECTOR_OPS: dict[int, str] = {
     ca.OP_ASSIGN: "{x}",
@@ -399,7 +411,7 @@ def _c_double(value: float) -> str:
 
 
 def simd_step(fn: ca.Function, name: str) -> str | None:
-    """C of ``fn`` (an SX Function) on vectors of :data:`SIMD_LANES` cases, or None.
+    """C of ``fn`` (an SX Function) on vectors of cases, or None.
 
     ``static void name(const uv_v* const* in, uv_v* const* out)``: ``in[i][k]``
     holds entry k of input i of every lane, ``out[i][k]`` receives entry k of
@@ -408,6 +420,13 @@ def simd_step(fn: ca.Function, name: str) -> str | None:
     ``math.h`` lane by lane), so each lane's results are the scalar step's, to
     the bit.  None where ``fn`` holds an operation not translated here (the
     rollout then runs the scalar step).
+
+    The lanes: four doubles in AVX2's registers on x86-64 (the vector code alone
+    compiled for AVX2, run where the processor has it; elsewhere the scalar
+    step), two elsewhere.  On the project's machine (AMD EPYC, gcc 12, -O2) the
+    ``full`` model's case-step took 0.40x the scalar loop's time at two lanes of
+    SSE2, 0.42x at four and 0.43x at eight without AVX, and 0.33x at four with
+    AVX2 (0.36x at two), the same bits in each.
     """
     if not fn.is_a("SXFunction"):
         return None
@@ -435,7 +454,9 @@ def simd_step(fn: ca.Function, name: str) -> str | None:
     work = max(fn.sz_w(), 1)
     decl = "uv_v t, " + ", ".join(f"a{i}" for i in range(work)) + ";"
     body = "\n  ".join([decl, *lines])
-    return f"static void {name}(const uv_v* const* in, uv_v* const* out) {{\n  {body}\n}}\n"
+    return (
+        f"static UV_TARGET void {name}(const uv_v* const* in, uv_v* const* out) {{\n  {body}\n}}\n"
+    )
 
 
 def _source(
@@ -451,12 +472,7 @@ def _source(
     body = gen.dump()
     vector = [simd_step(fn, f"uv_simd_{fn.name()}") if batch else None for fn in steps]
     simd_names = [f"uv_simd_{fn.name()}" if c else "0" for fn, c in zip(steps, vector, strict=True)]
-    lane = ", ".join(["c"] * SIMD_LANES)
-    mask = ", ".join(["0x7fffffffffffffffLL"] * SIMD_LANES)
-    simd = "\n".join(
-        [f"#define UV_C(c) ((uv_v){{{lane}}})", f"#define UV_ABS ((uv_vi){{{mask}}})"]
-        + [c for c in vector if c]
-    )
+    simd = "\n".join(c for c in vector if c)
     ptr = [0]
     for entries in fixed:
         ptr.append(ptr[-1] + len(entries))
@@ -474,7 +490,6 @@ def _source(
         at=", ".join(map(str, at)),
         val=", ".join(val),
         out=out.name(),
-        lanes=SIMD_LANES,
         simd=simd,
         simd_steps=", ".join(simd_names),
         vector=int(any(vector)),
@@ -731,11 +746,10 @@ def compile_rollout(
         exactly those values (and no current profile replaces a held entry).
         ``step`` itself serves the rest (label ``"general"``).
     batch : bool, optional
-        ``True``: the library also holds each step on vectors of
-        :data:`SIMD_LANES` cases (:func:`simd_step`), which
-        :meth:`CompiledRollout.run_batch` runs side by side, to the same bits
-        (about 2.5x the cases a second for the ``full`` model, for 1.5x the
-        compilation time).  Default ``False``: the scalar steps alone.
+        ``True``: the library also holds each step on vectors of cases
+        (:func:`simd_step`), which :meth:`CompiledRollout.run_batch` runs side
+        by side, to the same bits (about 3x the cases a second for the ``full``
+        model).  Default ``False``: the scalar steps alone.
 
     Raises
     ------

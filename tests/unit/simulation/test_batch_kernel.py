@@ -126,7 +126,7 @@ def test_a_case_starting_at_the_singularity_is_refused_alone(compiled: bool) -> 
 
 @pytest.mark.parametrize("kinematics", ["quaternion", "euler"])
 def test_cases_side_by_side_have_each_its_own_bits(kinematics: str) -> None:
-    """The batch library runs the cases of a variant SIMD_LANES at a time, one a lane of each
+    """The batch library runs the cases of a variant side by side, one a lane of each
     vector: each case's rows, steps done and extent are those of its own call of the scalar
     loop (and of a batch through the scalar library), bit for bit, whatever its neighbours:
     cases of every variant interleaved, an odd count, a case that goes non-finite mid-run
