@@ -1,8 +1,10 @@
 """NMPC in closed loop: speed per control step against a plain Opti controller, and a Monte Carlo.
 
 **Speed.** The ``full`` model, 40 intervals over 8 s, 2 RK4 sub-steps per
-interval, control period 0.1 s, tracking the plan to (10, 5, 2) m, yaw 45
-deg, on a plant unlike the model (``draw_plant`` seed 1), perfect sensors:
+interval, control period 0.1 s (and, for this package's controller, 0.2 s:
+one interval of the horizon, the natural period of the real-time iteration;
+``--periods``), tracking the plan to (10, 5, 2) m, yaw 45 deg, on a plant
+unlike the model (``draw_plant`` seed 1), perfect sensors:
 
 * this package's :class:`uv_casadi.control.NonlinearMPC`, real-time
   iteration (``rti``) and full re-solves (``sqp``, at most 10 iterations);
@@ -30,6 +32,7 @@ known, the ceiling an estimator could reach.
 
 Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_mpc.py`` (``--quick``:
 fewer steps of the plain controller and 10 Monte Carlo runs; ``--runs N``;
+``--periods 0.1,0.2``: this package's control periods (s), the default;
 ``--speed-only``: the speed table alone, no Monte Carlo; ``--skip-speed``: the
 Monte Carlo alone).
 One BLAS thread: the controller's matrices are small, and a second thread
@@ -40,6 +43,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import platform
 import subprocess
 import time
@@ -156,16 +160,18 @@ def time_plain(model: Any, plan: Any, steps: int) -> dict[str, float]:
             "p99": float(np.percentile(st[1:], 99)), "realtime": steps * 0.1 / wall}  # fmt: skip
 
 
-def time_package(model: Any, plan: Any, method: str, t_final: float) -> dict[str, float]:
+def time_package(
+    model: Any, plan: Any, method: str, t_final: float, period: float = 0.1
+) -> dict[str, float]:
     mpc = NonlinearMPC(model, Reference.track(plan), method=method)
     plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
-    wall0 = time.perf_counter()
-    res = closed_loop(mpc, plant, sensors="perfect", t_final=t_final, seed=1)
-    wall = time.perf_counter() - wall0
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    res = closed_loop(mpc, plant, sensors="perfect", t_final=t_final, seed=1, period=period)
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     st = res.solve_time
     return {"first": st[0], "median": float(np.median(st[1:])),
             "p99": float(np.percentile(st[1:], 99)), "realtime": t_final / wall,
-            "feedback": float(np.median(res.feedback_time[1:])),
+            "cpu_realtime": t_final / cpu, "feedback": float(np.median(res.feedback_time[1:])),
             "flagged": res.n_flagged}  # fmt: skip
 
 
@@ -235,6 +241,10 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=None)
     ap.add_argument("--sensors", default="perfect")
     ap.add_argument("--skip-speed", action="store_true")
+    ap.add_argument("--periods", default="0.1,0.2",
+                    help="control periods (s) of this package's controller, comma-separated "
+                         "(the rows of the first are named rti, sqp; the plain controller "
+                         "always runs at 0.1 s)")  # fmt: skip
     ap.add_argument("--speed-only", action="store_true", help="no Monte Carlo (as --runs 0)")
     ap.add_argument("--oracle", action="store_true",
                     help="Monte Carlo with the true current told to the controller")  # fmt: skip
@@ -248,10 +258,19 @@ def main() -> None:
     model = build_model(terms="full")
     plan = Planner(model, intervals=100, t_final=20.0).solve(TARGET)
     if not args.skip_speed:
+        try:
+            load0 = " ".join(f"{v:.2f}" for v in os.getloadavg())
+        except OSError:
+            load0 = "?"
+        print(f"load average (1, 5, 15 min) at the start: {load0}")
         steps = 20 if args.quick else 60
-        rows = {"rti": time_package(model, plan, "rti", 40.0),
-                "sqp": time_package(model, plan, "sqp", 40.0),
-                "plain Opti + IPOPT": time_plain(model, plan, steps)}  # fmt: skip
+        periods = [float(p) for p in args.periods.split(",")]
+        rows: dict[str, dict[str, float]] = {}
+        for i, period in enumerate(periods):
+            tag = "" if i == 0 else f" ({period:g} s)"
+            for method in ("rti", "sqp"):
+                rows[method + tag] = time_package(model, plan, method, 40.0, period)
+        rows["plain Opti + IPOPT"] = time_plain(model, plan, steps)
         base = rows["plain Opti + IPOPT"]["median"]
         print(
             "\n| controller | first step (ms) | median (ms) | p99 (ms) | plain / this "
@@ -263,11 +282,18 @@ def main() -> None:
                 f"| {name} | {1e3 * r['first']:.1f} | {1e3 * r['median']:.2f} | "
                 f"{1e3 * r['p99']:.2f} | {base / r['median']:.0f}x | {r['realtime']:.1f}x |"
             )
-        print(
-            f"\nRTI feedback phase (state in, thrust out): median "
-            f"{1e3 * rows['rti']['feedback']:.3f} ms; flagged steps: rti "
-            f"{rows['rti']['flagged']}, sqp {rows['sqp']['flagged']}"
-        )
+        print(f"\n(control period {periods[0]:g} s unless given; the plain controller "
+              f"{steps} steps at 0.1 s)")  # fmt: skip
+        for name, r in rows.items():
+            if "feedback" in r:
+                print(f"{name}: feedback phase (state in, thrust out) median "
+                      f"{1e3 * r['feedback']:.3f} ms, flagged steps {r['flagged']}, closed loop "
+                      f"{r['cpu_realtime']:.1f}x real time in CPU time")  # fmt: skip
+        try:
+            load = " ".join(f"{v:.2f}" for v in os.getloadavg())
+        except OSError:
+            load = "?"
+        print(f"load average (1, 5, 15 min) at the end: {load}")
     runs = args.runs if args.runs is not None else (10 if args.quick else 100)
     if args.speed_only:
         runs = 0

@@ -21,9 +21,13 @@ It is solved by Gauss-Newton SQP.  The objective is a sum of squares of
 terms linear in the variables, so its Gauss-Newton Hessian is exact and
 constant; each iteration linearises the shooting map at the current
 iterate (one call of a compiled C function for all intervals: the next
-states and the exact Jacobians ``A_k``, ``B_k``), condenses the states out
-(``dx = Phi e_0 + Gamma du + c``; the recursions compiled too) and solves
-the dense QP in the thrusts with a CasADi QP solver (DAQP by default).
+states and the exact Jacobians ``A_k``, ``B_k``).  Without constraint rows
+(no depth window, rate bound or obstacle) a Riccati recursion in C gives the
+QP's unconstrained minimiser as a feedback ``du = k + K e_0`` of the state's
+change (O(N) in the intervals); where it keeps the thrust bounds it is the
+step.  Otherwise the states are condensed out (``dx = Phi e_0 + Gamma du +
+c``; the recursions compiled too) and the dense QP in the thrusts is solved
+with a CasADi QP solver (DAQP by default).
 
 * ``method="rti"``: the real-time iteration (Diehl's RTI, as in acados):
   one SQP iteration per control step, split into a **preparation** phase
