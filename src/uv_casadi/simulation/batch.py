@@ -54,7 +54,8 @@ class BatchResult:
         [eta; nu] of each case (m, rad, m/s, rad/s), angles wrapped to
         (-pi, pi]; NaN after a case's failure.
     thrust : numpy.ndarray, shape (B, N + 1, n_thrusters)
-        Commanded thrust (N), zero-order hold, the last row repeating the last.
+        Commanded thrust (N), zero-order hold, the last row repeating the last;
+        one thrust (or profile) given for every case: a read-only view of its rows.
     p : numpy.ndarray, shape (B, P)
         Each case's parameter vector (:func:`uv_casadi.model.parameter_layout`).
     status : tuple of str
@@ -303,12 +304,14 @@ def simulate_batch(
             raise InputError(
                 name, f"has {size} cases where the others have {batch}: sizes must be 1 or B"
             )
+    one_thrust = f.ndim == 1 or f.shape[0] == 1  # every case's
     workers = (
         os.cpu_count() or 1 if workers is None else check_integer("workers", workers, minimum=1)
     )
     check_memory(
         "thrust" if f.ndim == 3 else "t_final",
-        8.0 * batch * (n + 1) * (12 + n_thr) + 8.0 * workers * (n + 1) * (model.n_states + 12),
+        8.0 * batch * (n + 1) * (12 + (0 if one_thrust else n_thr))
+        + 8.0 * workers * (n + 1) * (model.n_states + 12),
         f"{batch} cases of {n} steps",
     )
     check_parameter_rows(model, p_rows, "params")
@@ -319,7 +322,16 @@ def simulate_batch(
         .T.reshape(p_rows.shape[0], -1)
     )  # fmt: skip
     state_out = np.empty((batch, n + 1, 12))  # each case writes its rows; NaN after a failure
-    thrust_out = np.empty((batch, n + 1, n_thr))
+    shared_thrust = None  # one thrust or profile for all: its rows once, the result a view
+    if one_thrust:
+        shared_thrust = np.empty((1, n + 1, n_thr))
+        if f.ndim == 3:
+            shared_thrust[0, :n], shared_thrust[0, n] = f[0], f[0, -1]
+        else:
+            shared_thrust[0] = f.reshape(-1)
+        thrust_out = np.broadcast_to(shared_thrust, (batch, n + 1, n_thr))
+    else:
+        thrust_out = np.empty((batch, n + 1, n_thr))
     status = [STATUS_OK] * batch
     reason = [""] * batch
     failure_time = np.full(batch, np.nan)
@@ -335,14 +347,13 @@ def simulate_batch(
 
     def fill(a: int, b: int) -> None:
         """Thrust rows of cases a..b-1: row k acts over step k, the last repeats the last."""
-        if f.ndim == 1:
-            thrust_out[a:b] = f
-        elif f.ndim == 2:
-            thrust_out[a:b] = (f if f.shape[0] == 1 else f[a:b])[:, None, :]
+        if shared_thrust is not None:
+            return  # the view
+        if f.ndim == 2:
+            thrust_out[a:b] = f[a:b, None, :]
         else:
-            rows = f if f.shape[0] == 1 else f[a:b]
-            thrust_out[a:b, :n] = rows
-            thrust_out[a:b, n] = rows[:, -1]
+            thrust_out[a:b, :n] = f[a:b]
+            thrust_out[a:b, n] = f[a:b, -1]
 
     def finish(i: int, n_done: int, states: np.ndarray | None) -> None:
         """Case i's status from its steps done and, with Euler kinematics and its model
@@ -383,8 +394,9 @@ def simulate_batch(
             def rows(arr: np.ndarray) -> np.ndarray:
                 return arr if arr.shape[0] == 1 else arr[a:b]
 
+            f_rows = thrust_out[a:b] if shared_thrust is None else shared_thrust
             done[a:b], ext = kernel.run_batch(
-                rows(starts), thrust_out[a:b], dt, rows(numbers), state_out[a:b],
+                rows(starts), f_rows, dt, rows(numbers), state_out[a:b],
                 skip=None if skip is None else skip[a:b], wrap_angles=True,
                 watch=4 if euler else None,
             )  # fmt: skip

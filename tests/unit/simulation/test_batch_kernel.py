@@ -195,3 +195,20 @@ def test_an_operation_without_a_vector_form_keeps_the_scalar_step() -> None:
     assert simd_step(odd, "v") is None
     y = ca.MX.sym("y")
     assert simd_step(ca.Function("graph", [y], [ca.sin(y)]), "v") is None  # not an SXFunction
+
+
+def test_one_thrust_for_every_case_is_held_once() -> None:
+    """One thrust (or profile) for every case: the result's thrust is a read-only view of its
+    rows, the kernel runs every case on one copy of them, and the states are those of the
+    same thrust given case by case (the rows materialised), to the bit."""
+    model = build_model(terms="full")
+    rows = vehicle_rows(5, 31)
+    f = np.array([14.0, 21.0, 33.0, 22.0])
+    profile = np.random.default_rng(32).uniform(5, 30, size=(1, 100, 4))
+    for one, per_case in ((f, np.tile(f, (5, 1))), (profile, np.repeat(profile, 5, axis=0))):
+        shared = simulate_batch(model, one, params=rows, t_final=1.0, workers=2)
+        each = simulate_batch(model, per_case, params=rows, t_final=1.0, workers=2)
+        assert not shared.thrust.flags.writeable and each.thrust.flags.writeable
+        np.testing.assert_array_equal(shared.thrust, each.thrust)
+        np.testing.assert_array_equal(shared.state, each.state)
+        np.testing.assert_array_equal(shared.case(3).thrust, each.case(3).thrust)
