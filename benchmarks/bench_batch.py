@@ -12,7 +12,11 @@ Part 1, in one run:
 Then the cost per case-step of (c) against the single-core cost per step of one
 compiled rollout (100 in a row, sustained, as the batch runs) divided by the
 number of cores, and of (c) on one thread against the same rollout (what the
-batch adds per case); medians of 3 interleaved rounds.
+batch adds per case); and the batch's compiled loop alone on one thread (one
+``run_batch`` call for the 1000 cases) in the library ``simulate_batch`` uses, its
+cases side by side in vectors, against the same loop in the scalar library
+(``compile_rollout(..., batch=False)``), one case after another; medians of 3
+interleaved rounds.
 
 Part 2 (``--dask-cases``, default 10^5): one study of that many cases (the same
 uncertain numbers, 100 steps each) run by ``run_study`` in this process on every
@@ -24,7 +28,8 @@ too, each asked for its ``time.process_time``): on a shared machine the wall tim
 counts the other jobs, the CPU time does not.
 
 Part 3: the CPU time per case of the study's path (``run_chunk``) on one thread
-against the compiled loop alone, for cases of 100 and of 2000 steps (see ``part3``).
+against the batch's compiled loop alone, for cases of 100 and of 2000 steps (see
+``part3``).
 
 ``--before REV`` (a git revision of this repository): parts 1 and 3 also time
 ``simulate_batch`` as it was at REV (its ``simulation/batch.py`` loaded beside the
@@ -55,6 +60,7 @@ from uv_casadi import VehicleParams, build_model, simulate
 from uv_casadi.model import parameter_layout
 from uv_casadi.simulation import Rollout, make_step, simulate_batch
 from uv_casadi.simulation.compiled import compile_rollout
+from uv_casadi.simulation.integrators import numbers_step, step_variants
 
 CASE2 = np.array([14.0, 21.0, 33.0, 22.0])
 N_STEPS, DT = 2000, 0.01
@@ -123,6 +129,21 @@ def part1(n_vehicles: int, n_compiles: int, before: str | None = None) -> None:
 
     roll = Rollout(warm, compiled=True)
     x0 = warm.model_state(np.zeros(12))
+    # the batch's loop alone, one thread: the batch library (cases side by side) and the
+    # scalar one (one case after another), on the same numbers
+    current_at = warm.parametric.derived.slice_of("current").start
+    scalar = compile_rollout(numbers_step(warm), warm.to_euler_state, current_at,
+                             step_variants(warm))  # fmt: skip
+    numbers = np.ascontiguousarray(warm.parametric.derive_numbers.map(n_vehicles)(rows.T).full().T)
+    loops: dict[str, list[float]] = {"vector": [], "scalar": []}
+    loop_states: dict[str, np.ndarray] = {}
+
+    def loop(label: str, kernel: Any) -> None:
+        out = np.empty((n_vehicles, N_STEPS + 1, 12))
+        t = time.perf_counter()
+        kernel.run_batch(x0[None, :], thrust[None], DT, numbers, out, wrap_angles=True)
+        loops[label].append(time.perf_counter() - t)
+        loop_states[label] = out[:, -1].copy()
 
     cpu: dict[str, list[float]] = {"batch": [], "single": []}
 
@@ -158,6 +179,8 @@ def part1(n_vehicles: int, n_compiles: int, before: str | None = None) -> None:
             was = timed(f"at {before}, all cores", old, None)
             timed(f"at {before}, one thread", old, 1)
         single_s.append(single())
+        loop("vector", roll.kernel)
+        loop("scalar", scalar)
     t0 = time.perf_counter()
     from_params = simulate_batch(warm, CASE2, params=params, t_final=N_STEPS * DT, dt=DT)
     t_from_params = time.perf_counter() - t0
@@ -201,9 +224,16 @@ def part1(n_vehicles: int, n_compiles: int, before: str | None = None) -> None:
     )
     print(f"CPU time (all threads) per case-step of the batch: {cpu_ratio:.2f}x one rollout's; "
           f"load average {os.getloadavg()[0]:.1f} on {cores} cores")  # fmt: skip
+    vec, sca = (statistics.median(loops[k]) / (n_vehicles * N_STEPS) for k in ("vector", "scalar"))
+    loop_dev = float(np.max(np.abs(loop_states["vector"] - loop_states["scalar"])))
+    print(f"the batch's loop alone, one thread: {vec * 1e9:.0f} ns per case-step, cases side by "
+          f"side; {sca * 1e9:.0f} ns one by one (the scalar library): {vec / sca:.2f}x; final "
+          f"states agree to {loop_dev:.1e}")  # fmt: skip
     print(f"(repeats: batch {', '.join(f'{t:.3f}' for t in batch_s)} s; one thread "
           f"{', '.join(f'{t:.3f}' for t in batch1_s)} s; rollout "
-          f"{', '.join(f'{t * 1e3:.3f}' for t in single_s)} ms)")  # fmt: skip
+          f"{', '.join(f'{t * 1e3:.3f}' for t in single_s)} ms; loop alone "
+          f"{', '.join(f'{t:.3f}' for t in loops['vector'])} s side by side, "
+          f"{', '.join(f'{t:.3f}' for t in loops['scalar'])} s one by one)")  # fmt: skip
     if old is None:
         return
     same = float(np.nanmax(np.abs(was.state - batch.state)))
@@ -324,7 +354,9 @@ def part3(steps: int, n_cases: int, rounds: int = 5, before: str | None = None) 
     ``steps`` steps), timed in interleaved rounds with ``time.process_time``
     (CPU time of this process: what other jobs on the machine take does not count):
 
-    - the compiled loop alone, one call per case with its numbers (the floor);
+    - the batch's compiled loop alone: one ``run_batch`` call for the chunk, its cases
+      side by side (the floor);
+    - the compiled loop one call per case with its numbers (the scalar loop);
     - ``simulate_batch`` given every case's thrust and x0 as rows ((B, 4), (B, 12)),
       and given the shared thrust and x0 once;
     - ``run_chunk``, the study's path (the batch, the outcomes, the chunk's table),
@@ -349,11 +381,15 @@ def part3(steps: int, n_cases: int, rounds: int = 5, before: str | None = None) 
     )  # fmt: skip
     run_chunk(task)  # compiled and warm
     kernel = Rollout(model, compiled=True).kernel
-    numbers = np.asarray(model.parametric.derive_numbers.map(n_cases)(cases.p.T)).T
+    numbers = np.ascontiguousarray(model.parametric.derive_numbers.map(n_cases)(cases.p.T).full().T)
     start = model.model_state(np.zeros(12))
     profile = np.tile(CASE2, (steps, 1))
 
     def floor() -> None:
+        out = np.empty((n_cases, steps + 1, 12))
+        kernel.run_batch(start[None, :], profile[None], 0.01, numbers, out, wrap_angles=True)
+
+    def per_case() -> None:
         for i in range(n_cases):
             kernel(start, profile, 0.01, numbers[i])
 
@@ -376,7 +412,8 @@ def part3(steps: int, n_cases: int, rounds: int = 5, before: str | None = None) 
             study_run._shared = now
 
     paths: dict[str, Callable[[], Any]] = {
-        "compiled loop alone, one call per case": floor,
+        "batch's compiled loop alone (run_batch)": floor,
+        "compiled loop, one call per case": per_case,
         "simulate_batch, thrust and x0 as rows": rows,
         "simulate_batch, shared thrust and x0 once": shared,
     }
@@ -397,7 +434,7 @@ def part3(steps: int, n_cases: int, rounds: int = 5, before: str | None = None) 
             c = time.process_time()
             run()
             cpu[name].append((time.process_time() - c) / n_cases)
-    base = statistics.median(cpu["compiled loop alone, one call per case"])
+    base = statistics.median(cpu["batch's compiled loop alone (run_batch)"])
     print(f"\nOne chunk of {n_cases} cases, {steps} steps each, one thread: CPU per case, "
           f"median of {rounds} interleaved rounds")  # fmt: skip
     print(f"{'path':52s} {'CPU/case (us)':>14s} {'beyond the loop':>16s}  spread (us)")

@@ -16,6 +16,7 @@ from uv_casadi import (
 )
 from uv_casadi.simulation import PAPER_CASES, Rollout, simulate_batch
 from uv_casadi.simulation import batch as batch_module
+from uv_casadi.simulation.batch import derive_rows
 from uv_casadi.simulation.compiled import compile_rollout, simd_step
 from uv_casadi.simulation.integrators import numbers_step, step_variants
 
@@ -212,3 +213,16 @@ def test_one_thrust_for_every_case_is_held_once() -> None:
         np.testing.assert_array_equal(shared.thrust, each.thrust)
         np.testing.assert_array_equal(shared.state, each.state)
         np.testing.assert_array_equal(shared.case(3).thrust, each.case(3).thrust)
+
+
+def test_the_rows_numbers_are_each_vehicles_own() -> None:
+    """derive_rows (the map of derive_numbers evaluated into numpy through CasADi's buffers)
+    gives each row the numbers its own vehicle's model holds, to the bit."""
+    rows = vehicle_rows(7, 41)
+    numbers = derive_rows(build_model(terms="full"), rows)
+    assert numbers.shape[0] == 7 and numbers.flags.c_contiguous
+    for i, r in enumerate(rows):
+        own = build_model(VehicleParams.from_vector(r), terms="full").numbers
+        np.testing.assert_array_equal(numbers[i], own)
+    one = derive_rows(build_model(terms="full"), rows[3:4])
+    np.testing.assert_array_equal(one[0], numbers[3])
