@@ -48,6 +48,7 @@ returned lies within the bounds.
 from __future__ import annotations
 
 import ctypes
+import itertools
 import threading
 import time
 from dataclasses import dataclass, field
@@ -638,6 +639,20 @@ int uv_mpc_riccati(casadi_int n, casadi_int m, const casadi_real* a, const casad
   return 0;
 }
 
+/* The preparation in one call: uv_mpc_intervals at the first n of x's n + 1 rows, the gaps
+   d_k = next_k - x_{k+1}, then uv_mpc_riccati */
+int uv_mpc_prepare(casadi_int n, casadi_int m, const casadi_real* x, const casadi_real* u,
+                   const casadi_real* h, const casadi_real* numbers, const casadi_real* ua,
+                   const casadi_real* ub, const casadi_real* q, const casadi_real* y,
+                   const casadi_real* rs, casadi_real* next, casadi_real* a, casadi_real* b,
+                   casadi_real* d, casadi_real* pp, casadi_real* kg, casadi_real* kf,
+                   const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w) {
+  casadi_int i;
+  if (uv_mpc_intervals(n, m, x, u, h, numbers, next, a, b, arg, res, iw, w)) return 1;
+  for (i = 0; i < 12 * n; ++i) d[i] = next[i] - x[12 + i];
+  return uv_mpc_riccati(n, m, a, b, d, ua, ub, q, y, rs, pp, kg, kf, arg, res, iw, w);
+}
+
 /* The unconstrained QP's solution for the state change e0 at stage 0: du_k (n rows of m)
    and dx_k (n + 1 rows of 12, dx_0 = e0), dx_{k+1} = A_k dx_k + B_k du_k + d_k; kg, kf as
    uv_mpc_riccati's, a, b, d as uv_mpc_intervals' and the gaps. */
@@ -736,6 +751,8 @@ class IntervalKernel:
                 fn.argtypes = [*args, p, p, p, p]
             lib.uv_mpc_rollout.restype = ctypes.c_int
             lib.uv_mpc_rollout.argtypes = [i, i] + [p] * 8
+            lib.uv_mpc_prepare.restype = ctypes.c_int
+            lib.uv_mpc_prepare.argtypes = [i, i] + [p] * 20
 
     @property
     def is_compiled(self) -> bool:
@@ -855,41 +872,68 @@ class IntervalKernel:
         return X
 
     def riccati(
-        self, A: np.ndarray, B: np.ndarray, d: np.ndarray, ua: np.ndarray, ub: np.ndarray,
-        q: np.ndarray, y: np.ndarray, r: float, s: float,
-    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-        """The gains of the unconstrained QP's minimiser (:func:`_riccati_functions`).
+        self, X: np.ndarray, U: np.ndarray, numbers: np.ndarray, pack: np.ndarray,
+        weights: tuple[np.ndarray, int],
+    ) -> dict[str, Any]:  # fmt: skip
+        """The linearisation at ``X, U`` and the Riccati gains of its QP, in one C call.
 
-        A, B as :meth:`raw`'s, the gaps d (N, 12), ``ua = u - u^ref`` and
-        ``ub = u_k - u_{k-1}`` (N, m), the stages' weights q and residuals y
-        (N + 1, 12; row 0 unused), the thrust and thrust-rate weights r, s.
-        Returns K (N, (12 + m) m), column-major m x (12 + m) blocks, and k (N, m).
+        Parameters
+        ----------
+        X : array (N + 1, 12)
+            The iterate's states (the intervals start at the first N).
+        U : array (N, m)
+        numbers : array
+            The model's numbers.
+        pack : array (2 N m + 12 (N + 1) + 1,)
+            ``u - u^ref`` (N, m), ``u_k - u_{k-1}`` (N, m), the stages' residuals
+            ``x_k - r_k`` (N + 1, 12; row 0 unused) and h (s), one after the other.
+        weights : (array, int)
+            The stages' weights q (N + 1, 12; row 0 unused) then ``[r, s]``, and that
+            array's address.
+
+        Returns
+        -------
+        dict
+            ``next`` (N, 12), ``A`` and ``B`` as :meth:`raw`'s, the gaps ``d`` (N, 12),
+            the gains ``K`` (N, (12 + m) m: column-major m x (12 + m) blocks) and ``k``
+            (N, m) of ``du_k = K_k [dx_k; du_{k-1}] + k_k`` (:func:`_riccati_functions`),
+            all views of one block, and ``addresses`` for :meth:`rollout`.
         """
-        N, m = d.shape[0], self.m
+        N, m = U.shape[0], self.m
         nn = 12 + m
-        K, k = np.empty((N, m * nn)), np.empty((N, m))
-        pp = np.empty(2 * (nn * nn + nn))
-        rs = np.array([float(r), float(s)])
-        arrays = [np.ascontiguousarray(v, dtype=float) for v in (A, B, d, ua, ub, q, y)]
-        ptrs = [v.ctypes.data for v in (*arrays, rs, pp, K, k)]
+        sizes = (12 * N, 144 * N, 12 * m * N, 12 * N, 2 * (nn * nn + nn), m * nn * N, m * N)
+        block = np.empty(sum(sizes))
+        base = block.ctypes.data
+        offsets = [0, *itertools.accumulate(sizes)]
+        out = [base + 8 * o for o in offsets[:-1]]
+        X = np.ascontiguousarray(X, dtype=float)
+        U = np.ascontiguousarray(U, dtype=float)
+        numbers = np.ascontiguousarray(numbers, dtype=float)
+        at = pack.ctypes.data
+        nm = N * m
+        ins = [X.ctypes.data, U.ctypes.data, at + 8 * (pack.size - 1), numbers.ctypes.data,
+               at, at + 8 * nm, weights[1], at + 16 * nm,
+               weights[1] + 8 * 12 * (N + 1)]  # fmt: skip
         _bufs, work = self._scratch()
-        if self._lib.uv_mpc_riccati(N, m, *ptrs, *work):
-            raise RuntimeError("compiled mpc_riccati: evaluation failed")
-        return K, k
+        if self._lib.uv_mpc_prepare(N, m, *ins, *out, *work):
+            raise RuntimeError("compiled mpc_prepare: evaluation failed")
+        views = [block[a:b] for a, b in itertools.pairwise(offsets)]
+        return {"next": views[0].reshape(N, 12), "A": views[1].reshape(N, 144),
+                "B": views[2].reshape(N, 12 * m), "d": views[3].reshape(N, 12),
+                "K": views[5].reshape(N, m * nn), "k": views[6].reshape(N, m), "block": block,
+                "addresses": (out[5], out[6], out[1], out[2], out[3])}  # fmt: skip
 
-    def rollout(
-        self, e0: np.ndarray, K: np.ndarray, k: np.ndarray, A: np.ndarray, B: np.ndarray,
-        d: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    def rollout(self, e0: np.ndarray, gains: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
         """The state changes dx (N + 1, 12) and thrust changes du (N, m) of :meth:`riccati`'s
-        gains from ``dx_0 = e0`` (A, B, d as for :meth:`riccati`; contiguous)."""
-        N, m = k.shape[0], self.m
-        dx, du = np.empty((N + 1, 12)), np.empty((N, m))
+        gains from ``dx_0 = e0``: the unconstrained QP's solution for that state change."""
+        N, m = gains["k"].shape[0], self.m
+        res = np.empty(12 * (N + 1) + N * m)
         e0 = np.ascontiguousarray(e0, dtype=float)
-        ptrs = [v.ctypes.data for v in (e0, K, k, A, B, d, dx, du)]
-        if self._lib.uv_mpc_rollout(N, m, *ptrs):
+        at = res.ctypes.data
+        if self._lib.uv_mpc_rollout(N, m, e0.ctypes.data, *gains["addresses"], at,
+                                    at + 8 * 12 * (N + 1)):  # fmt: skip
             raise RuntimeError("compiled mpc_rollout: evaluation failed")
-        return dx, du
+        return res[: 12 * (N + 1)].reshape(N + 1, 12), res[12 * (N + 1) :].reshape(N, m)
 
     def __call__(
         self, X: np.ndarray, U: np.ndarray, h: float, numbers: np.ndarray
@@ -997,6 +1041,11 @@ class NonlinearMPC:
         self._qbar = qbar
         self._r = float(opts.weight("thrust", 1)[0])
         self._s = float(opts.weight("thrust_rate", 1)[0])
+        # the Riccati recursion's stage weights (stage 0's unused) then [r, s], and its address
+        weights = np.zeros(12 * (N + 1) + 2)
+        weights[12:-2] = qbar
+        weights[-2:] = self._r, self._s
+        self._riccati_weights = (weights, weights.ctypes.data)
         # difference operator on the stacked thrusts: (D u)_k = u_k - u_{k-1}
         n_u = m * N
         D = np.eye(n_u) - np.eye(n_u, k=-m)
@@ -1201,22 +1250,22 @@ class NonlinearMPC:
             return self._condense(X, U, ref_X, ref_U, numbers)
         opts = self.options
         N, m = opts.intervals, self.n_thrusters
+        nm = N * m
         ref_X = self._unwrapped(ref_X, X)
-        raw = kern.raw(X[:-1], U, opts.interval, numbers)
-        nxt, A_raw, B_raw = raw
-        d = nxt - X[1:]
-        q = np.zeros((N + 1, 12))
-        q[1:] = self._qbar.reshape(N, 12)
-        y = np.zeros((N + 1, 12))
-        y[1:] = X[1:] - ref_X[1:]
-        ub = np.empty((N, m))
-        ub[0] = U[0] - self._u_prev
-        ub[1:] = U[1:] - U[:-1]
-        with np.errstate(over="ignore", invalid="ignore"):
-            K, k = kern.riccati(A_raw, B_raw, d, U - ref_U, ub, q, y, self._r, self._s)
+        pack = np.empty(2 * nm + 12 * (N + 1) + 1)  # u - u_ref, u_k - u_{k-1}, x_k - r_k, h
+        ua, ub = pack[:nm].reshape(N, m), pack[nm : 2 * nm].reshape(N, m)
+        y = pack[2 * nm : -1].reshape(N + 1, 12)
+        np.subtract(U, ref_U, out=ua)
+        np.subtract(U[0], self._u_prev, out=ub[0])
+        np.subtract(U[1:], U[:-1], out=ub[1:])
+        y[0] = 0.0
+        np.subtract(X[1:], ref_X[1:], out=y[1:])
+        pack[-1] = opts.interval
+        gains = self._kernel.riccati(X, U, numbers, pack, self._riccati_weights)
+        d = gains["d"]
         return {
-            "riccati": (K, k), "raw": raw, "d": d,
-            "finite": bool(np.isfinite(K).all() and np.isfinite(k).all()),
+            "riccati": gains, "raw": (gains["next"], gains["A"], gains["B"]), "d": d,
+            "finite": bool(np.isfinite(gains["K"]).all() and np.isfinite(gains["k"]).all()),
             "lin": {"gap": float(np.abs(d).max())}, "args": (X, U, ref_X, ref_U, numbers),
             "full": None, "rollout": None,
         }  # fmt: skip
@@ -1341,9 +1390,7 @@ class NonlinearMPC:
         ubx = self._ubx_all - u_bar
         if "riccati" in cond:  # no constraint rows: the Riccati minimiser, if it keeps the bounds
             if cond["finite"]:
-                gains, feed = cond["riccati"]
-                _, A_raw, B_raw = cond["raw"]
-                dx, du_mat = self._kernel.rollout(e0, gains, feed, A_raw, B_raw, cond["d"])
+                dx, du_mat = self._kernel.rollout(e0, cond["riccati"])
                 du = du_mat.reshape(-1)
                 tol = 1e-9
                 if np.all(np.isfinite(du)) and np.all(du >= lbx - tol) and np.all(du <= ubx + tol):
