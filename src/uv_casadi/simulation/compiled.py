@@ -54,7 +54,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..errors import CacheWarning, CompilationError
+from ..errors import CacheWarning, CompilationError, CompilerWarning
 
 __all__ = [
     "CompilationError",
@@ -749,7 +749,8 @@ def compile_rollout(
         ``True``: the library also holds each step on vectors of cases
         (:func:`simd_step`), which :meth:`CompiledRollout.run_batch` runs side
         by side, to the same bits (about 3x the cases a second for the ``full``
-        model).  Default ``False``: the scalar steps alone.
+        model); where that code does not compile, the scalar library, with a
+        :class:`~uv_casadi.errors.CompilerWarning`.  Default ``False``: the scalar steps alone.
 
     Raises
     ------
@@ -758,7 +759,18 @@ def compile_rollout(
     """
     steps = [fn for _, fn, _ in variants] + [step]
     fixed = [entries for *_, entries in variants] + [()]
-    library = build_library(_source(steps, fixed, to_euler, batch), "uv_rollout", CFLAGS)
+    try:
+        library = build_library(_source(steps, fixed, to_euler, batch), "uv_rollout", CFLAGS)
+    except CompilationError as exc:
+        if not batch:
+            raise
+        # the scalar library still serves every run, the batch's cases one by one
+        library = build_library(_source(steps, fixed, to_euler), "uv_rollout", CFLAGS)
+        warnings.warn(
+            f"the batch's vector code did not compile ({exc}); its cases run one by one",
+            CompilerWarning,
+            stacklevel=2,
+        )
     n_numbers = step.size1_in(3) if step.n_in() > 3 else 0
     labels = (*(label for label, *_ in variants), "general")
     return CompiledRollout(

@@ -3,6 +3,8 @@ what its own call of the rollout gives; failures found per case, whatever the ch
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -14,8 +16,10 @@ from uv_casadi import (
     build_model,
     simulate,
 )
+from uv_casadi.errors import CompilerWarning
 from uv_casadi.simulation import PAPER_CASES, Rollout, simulate_batch
 from uv_casadi.simulation import batch as batch_module
+from uv_casadi.simulation import compiled as compiled_module
 from uv_casadi.simulation.batch import derive_rows
 from uv_casadi.simulation.compiled import compile_rollout, simd_step
 from uv_casadi.simulation.integrators import numbers_step, step_variants
@@ -226,3 +230,24 @@ def test_the_rows_numbers_are_each_vehicles_own() -> None:
         np.testing.assert_array_equal(numbers[i], own)
     one = derive_rows(build_model(terms="full"), rows[3:4])
     np.testing.assert_array_equal(one[0], numbers[3])
+
+
+def test_vector_code_that_does_not_compile_leaves_the_scalar_library(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("UV_CASADI_CACHE_DIR", str(tmp_path))
+    model = build_model(terms="restoring")
+    step, variants = numbers_step(model), step_variants(model)
+    at = model.parametric.derived.slice_of("current").start
+    monkeypatch.setattr(compiled_module, "simd_step", lambda fn, name: f"{name} is not C;")
+    with pytest.warns(CompilerWarning, match="one by one"):
+        kernel = compile_rollout(step, model.to_euler_state, at, variants, batch=True)
+    monkeypatch.undo()
+    monkeypatch.setenv("UV_CASADI_CACHE_DIR", str(tmp_path))
+    scalar = compile_rollout(step, model.to_euler_state, at, variants)  # from the cache
+    assert kernel.library == scalar.library
+    numbers = np.tile(model.numbers, (3, 1))
+    out = np.empty((3, 51, 12))
+    done, _ = kernel.run_batch(model.model_state(np.zeros(12))[None], np.ones((1, 50, 4)),
+                               0.01, numbers, out)  # fmt: skip
+    assert done.tolist() == [50] * 3
