@@ -41,6 +41,11 @@ CHUNK_STEPS = 1 << 20
 """At most about this many case-steps in one call into C (about a second of the ``full``
 model): Python gets its turn between chunks, so an interrupt is seen within one."""
 
+LANES = 4
+"""Cases the compiled loop runs side by side (four with AVX2, two elsewhere): a chunk is whole
+groups of four where it can be, as a group with fewer cases costs as much (a chunk of 125
+full-model cases of 2000 steps took the CPU time of 128, 7 interleaved rounds)."""
+
 
 @dataclass(frozen=True, eq=False)
 class BatchResult:
@@ -410,7 +415,9 @@ def simulate_batch(
         skip = np.broadcast_to(refused, (batch,)) if refused.any() else None
         threads = min(workers, batch)
         size = batch if threads == 1 else -(-batch // (4 * threads))  # a few chunks a thread
-        size = max(1, min(size, CHUNK_STEPS // n))
+        size = -(-size // LANES) * LANES  # whole groups of cases side by side
+        cap = CHUNK_STEPS // n
+        size = max(1, min(size, cap // LANES * LANES if cap >= LANES else cap))
 
         def run_chunk(a: int) -> None:
             b = min(a + size, batch)
