@@ -69,7 +69,7 @@ __all__ = ["DEFAULT_WEIGHTS", "MpcOptions", "MpcStep", "NonlinearMPC"]
 
 DEFAULT_WEIGHTS: dict[str, tuple[float, ...]] = {
     "position": (3000.0, 3000.0, 3000.0),
-    "attitude": (1.0, 2000.0, 4000.0),
+    "attitude": (1.0, 2000.0, 12000.0),
     "velocity": (5.0, 5.0, 5.0),
     "rate": (5.0, 5.0, 5.0),
     "thrust": (0.01,),
@@ -78,7 +78,11 @@ DEFAULT_WEIGHTS: dict[str, tuple[float, ...]] = {
 """Default weights of the tracking objective: position (1/m^2), attitude
 [roll, pitch, yaw] (1/rad^2; roll is not actuated and only lightly
 weighted), velocity (s^2/m^2), angular rate (s^2/rad^2), thrust (1/N^2)
-and thrust change per interval (1/N^2)."""
+and thrust change per interval (1/N^2).  Yaw weighs four times a metre of
+position per radian: holding station in a current, a yaw error and a sideways
+drift trade against each other (the hull has no sway thrust); at 4000, before,
+the last degree of yaw settled too slowly to hold 1 deg from 10 s after the plan
+(``bench_mpc.py --oracle``, docs/mpc.md)."""
 
 METHODS = ("rti", "sqp")
 QP_SOLVERS = ("daqp", "qpoases")

@@ -36,10 +36,12 @@ __all__ = [
 DEFAULT_CURRENT_THRESHOLD = 0.03
 """Horizontal current speed (m/s) above which a held heading faces into the current."""
 
-DEFAULT_TURN_RATE = 0.5
+DEFAULT_TURN_RATE = 1.0
 """Rate (rad/s) at which the held heading turns from the plan's last heading to the one
 facing into the current: a reference that jumps by 180 deg asks for thrusts the linearised
-problem cannot give."""
+problem cannot give.  At 1 rad/s a half turn takes 3.1 s; at 0.5 rad/s (before) its
+tail had not always settled within 1 deg 10 s after the plan's end (``bench_mpc.py
+--oracle``)."""
 
 
 def unwrap_near(angle: np.ndarray | float, near: np.ndarray | float) -> np.ndarray:
