@@ -6,8 +6,10 @@ may differ in everything else: its vehicle's numbers (``params``: a list of
 :class:`~uv_casadi.model.VehicleParams` or rows of parameter vectors ``p``),
 its initial state and its thrust.  One compiled rollout runs them all, on
 every core: each thread runs chunks of cases, each chunk one call into C
-(``uv_rollout_batch``, with Python's lock released) that writes the cases'
-Euler states, angles wrapped, straight into the batch's array.  A case that
+(``uv_rollout_batch``, with Python's lock released) that runs them side by side
+in vectors, four at a time with AVX2, each to its own bits
+(:func:`~uv_casadi.simulation.compiled.simd_step`), and writes the cases' Euler
+states, angles wrapped, straight into the batch's array.  A case that
 fails (a non-finite state, the Euler singularity) is marked with its time and
 reason; the others go on.
 """
