@@ -1085,6 +1085,7 @@ class NonlinearMPC:
         self._prepared: dict[str, Any] | None = None
         self._current: np.ndarray | None = None
         self._heading_current = np.zeros(3)
+        self._binding = False  # a bound bound at the last QP
         self.n_flagged = 0
         return self
 
@@ -1247,10 +1248,12 @@ class NonlinearMPC:
         recursion (:func:`_riccati_functions`, O(N) in the intervals, where the
         condensing and its Cholesky factorisation are O(N^2) and O(N^3)); the
         condensed problem (:meth:`_condense`) is built only when that
-        minimiser leaves a thrust bound (:meth:`_full`).
+        minimiser leaves a thrust bound (:meth:`_full`), or at once where a bound
+        bound at the last QP (a saturated manoeuvre: the minimiser would likely be
+        discarded).
         """
         kern = self._kernel
-        if not kern.is_compiled or self._n_rows:
+        if not kern.is_compiled or self._n_rows or self._binding:
             return self._condense(X, U, ref_X, ref_U, numbers)
         opts = self.options
         N, m = opts.intervals, self.n_thrusters
@@ -1399,6 +1402,7 @@ class NonlinearMPC:
                 tol = 1e-9
                 if np.all(np.isfinite(du)) and np.all(du >= lbx - tol) and np.all(du <= ubx + tol):
                     cond["rollout"] = (du, dx)
+                    self._binding = False
                     return du, True
             cond = self._full(cond)
         if not cond["finite"]:
@@ -1409,12 +1413,15 @@ class NonlinearMPC:
             tol = 1e-9
             if np.all(du >= lbx - tol) and np.all(du <= ubx + tol):
                 if not cond["A"].shape[0]:
+                    self._binding = False
                     return du, True
                 row = cond["A"] @ du
                 if np.all(row >= cond["lba"] - shift - tol) and np.all(
                     row <= cond["uba"] - shift + tol
                 ):
+                    self._binding = False
                     return du, True
+        self._binding = True
         g = cond["g0"] + cond["Gx"] @ e0
         res = self._qp(h=cond["H"], g=g, a=cond["A"], lba=cond["lba"] - shift,
                        uba=cond["uba"] - shift, lbx=lbx, ubx=ubx)  # fmt: skip

@@ -319,6 +319,7 @@ def test_the_riccati_minimiser_is_the_condensed_one(mpc: NonlinearMPC) -> None:
     bound binds, the step falls back to the condensed QP."""
     if not mpc._kernel.is_compiled:
         pytest.skip("no C compiler")
+    mpc.reset()  # no bound bound at a last QP
     rng = np.random.default_rng(3)
     N, m = mpc.options.intervals, mpc.n_thrusters
     X = 0.1 * rng.standard_normal((N + 1, 12))
