@@ -691,15 +691,17 @@ name): one ctypes call per recursion instead of one per interval."""
 
 
 class IntervalKernel:
-    """The shooting map of every interval and its Jacobians, and the condensing's recursions.
+    """The shooting map of every interval and its Jacobians, and the QP's recursions.
 
-    The interval Function and the stages of the two recursions
-    (:func:`_sweep_functions`) are compiled to C once per model structure
-    and number of RK4 sub-steps (cached on disk,
+    The interval Function, its Jacobian-free twin (:func:`_states_function`),
+    the stages of the condensing's two recursions (:func:`_sweep_functions`)
+    and of the Riccati recursion (:func:`_riccati_functions`) are compiled to
+    C once per model structure and number of RK4 sub-steps (cached on disk,
     :func:`uv_casadi.closedloop.kernel.load_library`) with a C loop over the
     intervals for each, called once through ctypes; where no compiler works
     (or ``compiled=False``), the interpreted interval Function is mapped over
-    the intervals and the recursions run in numpy.
+    the intervals and the condensing's recursions run in numpy (there is no
+    interpreted Riccati path: the controller condenses instead).
 
     Parameters
     ----------
