@@ -356,3 +356,19 @@ def test_the_riccati_minimiser_is_the_condensed_one(mpc: NonlinearMPC) -> None:
     finally:
         mpc._lbx_all, mpc._ubx_all = bounds
         mpc.reset()
+
+
+def test_the_rollout_without_jacobians_is_the_intervals_next_state(model: VehicleModel) -> None:
+    """``_simulate``'s states (the Jacobian-free twin of the interval, one C loop) are the
+    linearisation's next states chained, bit for bit, compiled or interpreted."""
+    rng = np.random.default_rng(4)
+    x0, U = 0.3 * rng.standard_normal(12), 20 * rng.standard_normal((7, 4))
+    ref = Reference.hold([1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    for compiled in (True, False):
+        ctl = NonlinearMPC(model, ref, intervals=7, horizon=1.4, compiled=compiled)
+        numbers, h = np.array(ctl.euler.numbers), ctl.options.interval
+        want = np.empty((8, 12))
+        want[0] = x0
+        for k in range(7):  # the interval with its Jacobians, one at a time
+            want[k + 1] = ctl._kernel(want[k : k + 1], U[k : k + 1], h, numbers)[0][0]
+        assert np.array_equal(ctl._simulate(x0, U, numbers), want), compiled
