@@ -1520,7 +1520,7 @@ class NonlinearMPC:
         if not (np.all(np.isfinite(X)) and np.all(np.isfinite(U))):
             X, U, restart = prep["X"], np.zeros_like(U), True
             status = "qp_failed"
-        U = np.clip(np.nan_to_num(U), self.thrust_min, self.thrust_max)
+        U = np.clip(U, self.thrust_min, self.thrust_max)  # finite here (zeros otherwise)
         thrust = U[0].copy()
         self._X, self._U, self._t = X, U, prep["t"]
         if restart:  # start the next step afresh, from the reference, with first_iterations
