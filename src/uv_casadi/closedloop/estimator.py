@@ -102,6 +102,7 @@ CURRENT_STATE_NAMES: tuple[str, ...] = ("current_north", "current_east", "curren
 _PREDICTIONS: BoundedCache[ca.Function] = BoundedCache(8)
 _KERNELS: BoundedCache[FunctionKernel] = BoundedCache(8)
 _ERRORS: BoundedCache[ca.Function] = BoundedCache(8)
+_ERROR_KERNELS: BoundedCache[FunctionKernel] = BoundedCache(8)
 
 
 def _numbers_with_current(euler: VehicleModel, numbers: Any, current: Any) -> Any:
@@ -183,7 +184,7 @@ def make_model_error(model: VehicleModel, n_current: int = 2) -> ca.Function:
     free = par.dynamics_numbers(s[:12], ca.SX.zeros(euler.n_thrusters), with_current)[6:12]
     full = par.dynamics_numbers(s[:12], f, with_current)[6:12]
     return ca.Function(
-        "ekf_model_error", [s, f, numbers], [free, full - free],
+        "ekf_model_error", [s, f, numbers], [ca.densify(free), ca.densify(full - free)],
         ["state", "thrust", "numbers"], ["hydro", "thrust_part"],
     )  # fmt: skip
 
@@ -387,7 +388,11 @@ class ExtendedKalmanFilter:
                                     what="(hydrodynamic, thrust) relative errors")  # fmt: skip
             span = check_number("model_error_time", self.model_error_time, unit="s",
                                 positive=True)  # fmt: skip
-            err = _ERRORS.get(key, lambda: make_model_error(euler, nc))
+            err_fn = _ERRORS.get(key, lambda: make_model_error(euler, nc))
+            # compiled as the prediction is: interpreted, this call cost more than it
+            err = _ERROR_KERNELS.get(
+                (key, self.compiled), lambda: FunctionKernel(err_fn, self.compiled)
+            )
             self._error = (err, float(e_h), float(e_t))
             self._error_span = span
         self._gate_probability = gate

@@ -281,3 +281,24 @@ def test_model_error_loosens_the_filter_in_a_manoeuvre_and_not_at_rest(
     added = covs["fast", False] - covs["fast", True]  # what the model's error adds
     assert np.all(added >= -1e-15)
     assert added[0] > 10 * 0.005**2 * 0.1  # ten times the constant noise's share in surge
+
+
+def test_model_error_compiled_is_the_interpreted_filter(full_model: VehicleModel) -> None:
+    """The model error's accelerations are a compiled kernel as the prediction is (where a
+    compiler works): the filter's covariance after a manoeuvre is the interpreted one's, bit
+    for bit."""
+    suite = SensorSuite.default()
+    fast = np.array([0.0, 0.0, 2.0, 0.0, 0.0, 0.3, 2.0, 0.1, 0.0, 0.0, 0.0, 0.3])
+    out = []
+    for compiled in (True, False):
+        ekf = started(full_model, suite, estimate0=fast, initial_std=(0.01,) * 14,
+                      model_error=(0.2, 0.2), compiled=compiled)  # fmt: skip
+        for k in range(5):
+            ekf.predict((1.0 + 0.5 * k) * THRUST, 0.1)
+        out.append((ekf.state_.copy(), ekf.covariance_.copy(), ekf._error[0].is_compiled))
+    (s_c, p_c, is_c), (s_i, p_i, is_i) = out
+    assert not is_i
+    if not is_c:
+        pytest.skip("no C compiler")
+    np.testing.assert_array_equal(s_c, s_i)
+    np.testing.assert_array_equal(p_c, p_i)
