@@ -295,6 +295,7 @@ def test_model_error_compiled_is_the_interpreted_filter(full_model: VehicleModel
                       model_error=(0.2, 0.2), compiled=compiled)  # fmt: skip
         for k in range(5):
             ekf.predict((1.0 + 0.5 * k) * THRUST, 0.1)
+        assert ekf._error is not None
         out.append((ekf.state_.copy(), ekf.covariance_.copy(), ekf._error[0].is_compiled))
     (s_c, p_c, is_c), (s_i, p_i, is_i) = out
     assert not is_i
