@@ -1453,11 +1453,12 @@ class NonlinearMPC:
         N, m = opts.intervals, self.n_thrusters
         x_hat = np.array(x_hat, dtype=float).reshape(-1)[:12]
         X, U, cond = prep["X"], prep["U"], prep["lin"]
-        # from a guess (the first step, or after a failure) and with "sqp": Gauss-Newton
-        # on the states the thrusts give, with a backtracking line search on the cost
-        # (full Newton steps from far-off states oscillate between the bounds); the RTI
+        # from a guess (the first step, or after a failure), after a reseed and with
+        # "sqp": Gauss-Newton on the states the thrusts give, with a backtracking line
+        # search on the cost (full Newton steps from far-off states oscillate between the
+        # bounds, and an RTI that left the model once would leave it again); the RTI
         # takes the one full step of multiple shooting
-        searching = prep["first"] or opts.method == "sqp"
+        searching = prep["first"] or prep["reseeded"] or opts.method == "sqp"
         x_hat[3:6] = unwrap_near(x_hat[3:6], X[0, 3:6])
         J = np.inf
         if searching:
@@ -1465,7 +1466,8 @@ class NonlinearMPC:
             cond = self._subproblem(X, U, prep["ref_X"], prep["ref_U"], prep["numbers"])
             J = self._cost(X, U, prep["ref_X"], prep["ref_U"])
         budget = opts.first_iterations if prep["first"] else (
-            1 if opts.method == "rti" else opts.max_iterations)  # fmt: skip
+            1 if opts.method == "rti" and not prep["reseeded"] else opts.max_iterations
+        )  # fmt: skip
         status = STATUS_OK
         iterations = 0
         fallback_U = U

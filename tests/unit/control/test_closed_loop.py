@@ -160,3 +160,22 @@ def test_the_nmpc_keeps_clear_of_an_obstacle_on_the_straight_line(model: Vehicle
         assert np.all(np.abs(result.thrust) <= 40.0)
         # a step whose iterate had to be re-simulated is flagged, never silent
         assert result.n_flagged == sum(s != "ok" for s in result.status)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_saturated_hold_far_away_converges(model: VehicleModel, compiled: bool) -> None:
+    """A hold 10 m ahead of the start with |f| <= 15 N: the thrusts saturate and the
+    first steps' iterates are far from the model's solution.  The real-time iteration's
+    one full Newton step left the model there at every step (46 steps reseeded, 4.8 m off
+    at 20 s, in the compiled controller, whose rounding differs from numpy's, at yaw weight
+    12000); after a reseed the step is now damped by the line search, as the first step
+    is, and both the compiled and the interpreted controller arrive and hold."""
+    mpc = NonlinearMPC(model, Reference.hold([10.0, 0, 0, 0, 0, 0]), thrust_min=-15.0,
+                       thrust_max=15.0, compiled=compiled)  # fmt: skip
+    if compiled and not mpc._kernel.is_compiled:
+        pytest.skip("no C compiler")
+    plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
+    res = closed_loop(mpc, plant, sensors="perfect", t_final=20.0, seed=1)
+    assert res.n_flagged <= 2
+    assert np.all(np.abs(res.thrust) <= 15.0 + 1e-9)
+    assert res.position_error()[-1] < 0.05
