@@ -95,8 +95,11 @@ added to the diagonal."""
 GAP_RESEED = 1.0
 """A shooting gap (m, rad, m/s or rad/s over one interval) beyond which the iterate is
 no trajectory of the model any more (the real-time iteration diverged, e.g. between
-the linearised rows of an obstacle): its states are then simulated afresh from its
-first node under its thrusts, and the step is flagged ``"reseeded"``."""
+the linearised rows of an obstacle, or far from its solution with the thrusts
+saturated): its states are then simulated afresh from its first node under its thrusts,
+the step takes damped Gauss-Newton iterations with a line search on the simulated cost
+(as the first step does, at most ``max_iterations``) rather than one full step, and it is
+flagged ``"reseeded"`` (or ``"budget"`` where those iterations do not converge)."""
 
 
 def _weights(name: str, value: Any, n: int) -> np.ndarray:
@@ -262,7 +265,8 @@ class MpcStep:
         ``"ok"``, or why the step was flagged: ``"qp_failed"``,
         ``"budget"`` (not converged within ``max_iterations``),
         ``"deadline"`` or ``"reseeded"`` (the previous iterate had diverged
-        from the model, :data:`GAP_RESEED`, and was simulated afresh).
+        from the model, :data:`GAP_RESEED`, and was simulated afresh, the step
+        damped).
     iterations : int
         SQP iterations taken.
     solve_time, prepare_time, feedback_time : float
