@@ -1223,11 +1223,12 @@ class NonlinearMPC:
         gap = cond["lin"]["gap"]
         reseeded = self._X is not None and not (np.isfinite(gap) and gap <= GAP_RESEED)
         if reseeded:  # the iterate left the model: its states from its first node, afresh
+            # (the fallback of a failed step; the feedback phase searches from the state
+            # that arrives, so no subproblem is built at these states)
             x0 = X[0] if np.all(np.isfinite(X[0])) else ref_X[0]
             X = self._simulate(x0, U, numbers)
             if not np.all(np.isfinite(X)):
                 X = self._simulate(ref_X[0], ref_U, numbers)
-            cond = self._subproblem(X, U, ref_X, ref_U, numbers)
         self._prepared = {
             "t": float(t), "current": c, "numbers": numbers, "X": X, "U": U,
             "ref_X": ref_X, "ref_U": ref_U, "first": self._X is None, "lin": cond,
