@@ -343,14 +343,17 @@ def _substep_function(model: VehicleModel) -> ca.Function:
                        ["state", "thrust", "dt", "numbers"], ["next_state", "A", "B"])  # fmt: skip
 
 
-def _interval_function(model: VehicleModel, substeps: int) -> ca.Function:
+def _interval_function(
+    model: VehicleModel, substeps: int, sub: ca.Function | None = None
+) -> ca.Function:
     """``mpc_interval_<s>(state, thrust, h, numbers) -> (next_state, A, B)``: ``s`` RK4 steps.
 
-    The sub-step's Function (:func:`_substep_function`) is called ``s`` times
-    and its Jacobians chained, ``A = A_s ... A_1``, ``B = A_s (... B_1) + B_s``:
-    the C code holds one sub-step, whatever ``s``.
+    The sub-step's Function (``sub``, default :func:`_substep_function` of
+    ``model``) is called ``s`` times and its Jacobians chained, ``A = A_s ...
+    A_1``, ``B = A_s (... B_1) + B_s``: the C code holds one sub-step, whatever ``s``.
     """
-    sub = _substep_function(model)
+    if sub is None:
+        sub = _substep_function(model)
     m, n_num = model.n_thrusters, sub.size1_in(3)
     x, u = ca.MX.sym("state", 12), ca.MX.sym("thrust", m)
     h, numbers = ca.MX.sym("h"), ca.MX.sym("numbers", n_num)
@@ -365,18 +368,18 @@ def _interval_function(model: VehicleModel, substeps: int) -> ca.Function:
     )  # fmt: skip
 
 
-def _states_function(interval: ca.Function, substeps: int) -> ca.Function:
+def _states_function(sub: ca.Function, substeps: int) -> ca.Function:
     """``mpc_states_<s>(state, thrust, h, numbers) -> next_state``: an interval without Jacobians.
 
-    The next state of :func:`_interval_function`'s sub-step alone (its own
-    expressions, so the same numbers bit for bit), for rollouts that need no
-    sensitivities (:meth:`NonlinearMPC._simulate`).
+    The next state of the sub-step ``sub`` (:func:`_substep_function`, the one
+    :func:`_interval_function` chains) alone, from its own expressions, so the
+    same numbers bit for bit, for rollouts that need no sensitivities
+    (:meth:`NonlinearMPC._simulate`).
     """
-    sub = _substep_function_of(interval)
     ins = sub.sx_in()
     only = ca.Function("mpc_substep_state", ins, [sub.call(ins)[0]], sub.name_in(),
                        ["next_state"])  # fmt: skip
-    m, n_num = interval.size1_in(1), interval.size1_in(3)
+    m, n_num = sub.size1_in(1), sub.size1_in(3)
     x, u = ca.MX.sym("state", 12), ca.MX.sym("thrust", m)
     h, numbers = ca.MX.sym("h"), ca.MX.sym("numbers", n_num)
     xn = x
@@ -384,16 +387,6 @@ def _states_function(interval: ca.Function, substeps: int) -> ca.Function:
         xn = only(xn, u, h / substeps, numbers)
     return ca.Function(f"mpc_states_{substeps}", [x, u, h, numbers], [xn],
                        ["state", "thrust", "h", "numbers"], ["next_state"])  # fmt: skip
-
-
-def _substep_function_of(interval: ca.Function) -> ca.Function:
-    """The sub-step Function an interval Function of :func:`_interval_function` calls."""
-    for i in range(interval.n_instructions()):
-        if interval.instruction_id(i) == ca.OP_CALL:
-            fn: ca.Function = interval.instruction_MX(i).which_function()
-            if fn.name() == "mpc_substep":
-                return fn
-    raise RuntimeError(f"internal error: {interval.name()} calls no mpc_substep")
 
 
 def _sweep_functions(m: int) -> list[ca.Function]:
@@ -713,21 +706,18 @@ class IntervalKernel:
         ``mpc_interval`` of :func:`_interval_function`.
     compiled : bool or None
         As :class:`~uv_casadi.closedloop.kernel.FunctionKernel`.
-    substeps : int
-        The RK4 sub-steps ``function`` takes (for its Jacobian-free twin,
-        :func:`_states_function`).
+    states : casadi.Function
+        Its Jacobian-free twin (:func:`_states_function` of the same sub-step).
     """
 
-    def __init__(
-        self, function: ca.Function, compiled: bool | None = None, substeps: int = 1
-    ) -> None:
+    def __init__(self, function: ca.Function, compiled: bool | None, states: ca.Function) -> None:
         import warnings
 
         from ..closedloop.kernel import compile_disabled, load_library
         from ..errors import CompilationError, CompilerWarning
 
         self.function = function
-        self.states = _states_function(function, substeps)
+        self.states = states
         self.m = function.size1_in(1)
         self.n_num = function.size1_in(3)
         self._lib: Any = None
@@ -971,9 +961,13 @@ _KERNELS: BoundedCache[IntervalKernel] = BoundedCache(16)
 def _kernel_for(model: VehicleModel, substeps: int, compiled: bool | None) -> IntervalKernel:
     """One :class:`IntervalKernel` per (structure, sub-steps, compiled) in a process."""
     key = (model.parametric.structure, substeps, compiled)
-    return _KERNELS.get(
-        key, lambda: IntervalKernel(_interval_function(model, substeps), compiled, substeps)
-    )
+
+    def build() -> IntervalKernel:
+        sub = _substep_function(model)
+        interval = _interval_function(model, substeps, sub)
+        return IntervalKernel(interval, compiled, _states_function(sub, substeps))
+
+    return _KERNELS.get(key, build)
 
 
 class NonlinearMPC:
