@@ -477,7 +477,7 @@ def _source(
     for entries in fixed:
         ptr.append(ptr[-1] + len(entries))
     at = [i for entries in fixed for i, _ in entries] + [0]  # never empty (C90 arrays)
-    val = [float(v).hex() for entries in fixed for _, v in entries] + ["0.0"]
+    val = [_c_double(v) for entries in fixed for _, v in entries] + ["0.0"]
     loop = _LOOP.format(
         nx=step.size1_in(0),
         ny=step.size1_out(1),
