@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import ctypes
 import itertools
+import math
 import threading
 import time
 from dataclasses import dataclass, field
@@ -63,7 +64,7 @@ from ..errors import InputError
 from ..model.vehicle import VehicleModel
 from ..simulation.integrators import RK4
 from ..validation import check_choice, check_instance, check_integer, check_number, check_vector
-from .reference import Reference, unwrap_near
+from .reference import Reference, _unwrap_scalar, unwrap_near
 
 __all__ = ["DEFAULT_WEIGHTS", "MpcOptions", "MpcStep", "NonlinearMPC"]
 
@@ -1059,6 +1060,11 @@ class NonlinearMPC:
         self._eye = np.eye(n_u)
         self._lbx_all = np.tile(self.thrust_min, N)
         self._ubx_all = np.tile(self.thrust_max, N)
+        # the horizon's times from its start, opts.interval * [0, 1, ..., N] (s)
+        self._offsets = opts.interval * np.arange(N + 1)
+        # no bound is a zero: np.minimum(np.maximum(U, lo), hi) is np.clip to the bit (they
+        # differ only in the sign of a zero at a bound of zero)
+        self._clip_by_min_max = bool(np.all(self.thrust_min != 0) and np.all(self.thrust_max != 0))
         n_rows = 0
         if opts.depth_window is not None:
             n_rows += N
@@ -1110,18 +1116,26 @@ class NonlinearMPC:
     def _guess(self, t: float, current: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The previous solution shifted to the grid from ``t``, or the reference."""
         opts = self.options
-        grid = t + opts.interval * np.arange(opts.intervals + 1)
+        grid = t + self._offsets
         if self._X is None or self._U is None or self._t is None:
             _, U = self.reference.sample(grid, current)
             return np.zeros((grid.size, 12)), U  # states from the estimate at the feedback
-        old = self._t + opts.interval * np.arange(opts.intervals + 1)
+        old = self._t + self._offsets
+        prev = self._X
         # linear interpolation of every state at once (np.interp's formula, ends held)
-        j = np.clip(np.searchsorted(old, grid, side="right") - 1, 0, opts.intervals - 1)
-        slope = (self._X[j + 1] - self._X[j]) / (old[j + 1] - old[j])[:, None]
-        X = slope * (grid - old[j])[:, None] + self._X[j]
-        X[grid <= old[0]] = self._X[0]
-        X[grid >= old[-1]] = self._X[-1]
-        U = self._U[j[:-1]]
+        j = np.searchsorted(old, grid, side="right") - 1
+        np.maximum(j, 0, out=j)
+        np.minimum(j, opts.intervals - 1, out=j)
+        lo = np.take(prev, j, axis=0)
+        slope = np.take(prev, j + 1, axis=0) - lo
+        slope /= (old[j + 1] - old[j])[:, None]
+        X = slope * (grid - old[j])[:, None]
+        X += lo
+        if grid[0] <= old[0]:  # the grids increase: only their first times can be before
+            X[grid <= old[0]] = prev[0]
+        if grid[-1] >= old[-1]:
+            X[grid >= old[-1]] = prev[-1]
+        U = np.take(self._U, j[:-1], axis=0)
         return X, U
 
     def _simulate(self, x0: np.ndarray, U: np.ndarray, numbers: np.ndarray) -> np.ndarray:
@@ -1209,19 +1223,16 @@ class NonlinearMPC:
         numbers = self._numbers.copy()
         numbers[self._current_slice] = c
         X, U = self._guess(float(t), heading)
-        ref_X, ref_U = self.reference.sample(
-            t + self.options.interval * np.arange(self.options.intervals + 1), heading,
-            float(X[0, 5]),
-        )  # fmt: skip
+        ref_X, ref_U = self.reference.sample(t + self._offsets, heading, float(X[0, 5]))
         cond = self._subproblem(X, U, ref_X, ref_U, numbers)
         gap = cond["lin"]["gap"]
-        reseeded = self._X is not None and not (np.isfinite(gap) and gap <= GAP_RESEED)
+        reseeded = self._X is not None and not (math.isfinite(gap) and gap <= GAP_RESEED)
         if reseeded:  # the iterate left the model: its states from its first node, afresh
             # (the fallback of a failed step; the feedback phase searches from the state
             # that arrives, so no subproblem is built at these states)
-            x0 = X[0] if np.all(np.isfinite(X[0])) else ref_X[0]
+            x0 = X[0] if np.isfinite(X[0]).all() else ref_X[0]
             X = self._simulate(x0, U, numbers)
-            if not np.all(np.isfinite(X)):
+            if not np.isfinite(X).all():
                 X = self._simulate(ref_X[0], ref_U, numbers)
         self._prepared = {
             "t": float(t), "current": c, "numbers": numbers, "X": X, "U": U,
@@ -1234,8 +1245,8 @@ class NonlinearMPC:
         """The reference's angles on the same turn as the iterate's (a copy)."""
         ref_X = ref_X.copy()
         for j in (3, 5):
-            shift = ref_X[0, j] - unwrap_near(ref_X[0, j], X[0, j])
-            ref_X[:, j] -= shift
+            r0 = float(ref_X[0, j])
+            ref_X[:, j] -= r0 - _unwrap_scalar(r0, float(X[0, j]))
         return ref_X
 
     def _subproblem(
@@ -1401,7 +1412,7 @@ class NonlinearMPC:
                 dx, du_mat = self._kernel.rollout(e0, cond["riccati"])
                 du = du_mat.reshape(-1)
                 tol = 1e-9
-                if np.all(np.isfinite(du)) and np.all(du >= lbx - tol) and np.all(du <= ubx + tol):
+                if np.isfinite(du).all() and (du >= lbx - tol).all() and (du <= ubx + tol).all():
                     cond["rollout"] = (du, dx)
                     self._binding = False
                     return du, True
@@ -1458,7 +1469,8 @@ class NonlinearMPC:
         # bounds, and an RTI that left the model once would leave it again); the RTI
         # takes the one full step of multiple shooting
         searching = prep["first"] or prep["reseeded"] or opts.method == "sqp"
-        x_hat[3:6] = unwrap_near(x_hat[3:6], X[0, 3:6])
+        for i in (3, 4, 5):  # unwrap_near of each angle (its float twin, to the bit)
+            x_hat[i] = _unwrap_scalar(float(x_hat[i]), float(X[0, i]))
         J = np.inf
         if searching:
             X = self._simulate(x_hat, U, prep["numbers"])
@@ -1518,10 +1530,13 @@ class NonlinearMPC:
         if status in ("qp_failed", "deadline"):
             X, U = prep["X"], fallback_U
             restart = status == "qp_failed"
-        if not (np.all(np.isfinite(X)) and np.all(np.isfinite(U))):
+        if not (np.isfinite(X).all() and np.isfinite(U).all()):
             X, U, restart = prep["X"], np.zeros_like(U), True
             status = "qp_failed"
-        U = np.clip(U, self.thrust_min, self.thrust_max)  # finite here (zeros otherwise)
+        if self._clip_by_min_max:  # finite here (zeros otherwise)
+            U = np.minimum(np.maximum(U, self.thrust_min), self.thrust_max)
+        else:
+            U = np.clip(U, self.thrust_min, self.thrust_max)
         thrust = U[0].copy()
         self._X, self._U, self._t = X, U, prep["t"]
         if restart:  # start the next step afresh, from the reference, with first_iterations

@@ -16,7 +16,9 @@ current the controller estimates, once its horizontal speed exceeds
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -48,6 +50,12 @@ def unwrap_near(angle: np.ndarray | float, near: np.ndarray | float) -> np.ndarr
     """``angle`` plus the multiple of 2 pi that brings it nearest ``near`` (rad)."""
     a = np.asarray(angle, dtype=float)
     return a - 2 * np.pi * np.round((a - np.asarray(near, dtype=float)) / (2 * np.pi))
+
+
+def _unwrap_scalar(angle: float, near: float) -> float:
+    """:func:`unwrap_near` of two floats, in Python arithmetic: the same IEEE operations
+    (``round(x, 0)`` rounds half to even as ``np.round``), without numpy's call costs."""
+    return angle - 2 * np.pi * round((angle - near) / (2 * np.pi), 0)
 
 
 def heading_into_current(current: np.ndarray) -> float:
@@ -192,9 +200,40 @@ class Reference:
         if self.into_current and current is not None:
             c = np.asarray(current, dtype=float)
             if np.hypot(c[0], c[1]) > self.current_threshold:
-                pose[5] = unwrap_near(heading_into_current(c), pose[5])
+                pose[5] = _unwrap_scalar(heading_into_current(c), float(pose[5]))
                 pose[3:5] = 0.0
         return pose
+
+    @functools.cached_property
+    def _table(self) -> Any:
+        """What the fast path of :meth:`sample` reads, or ``None`` where it does not apply
+        (fewer than two times, times not strictly increasing, a non-finite time, state or
+        slope, more thrust rows than intervals): then the states are ``numpy.interp``'s.
+
+        ``(rows, negative_zero, thrusts)``: per interval ``j`` of the plan, the states'
+        slopes as :func:`numpy.interp` computes them, ``(f[j + 1] - f[j]) / (t[j + 1] -
+        t[j])``, then ``f[j]`` (n, 24); whether a state is -0.0 (at a node numpy.interp
+        returns the node's value, which ``slope * 0 + f[j]`` is but for the sign of a
+        zero); the thrusts between a row of zeros before and after (n + 2, n_thrusters).
+        """
+        xp, fp = self.times, self.states
+        if (
+            xp.size < 2
+            or self.thrusts.shape[0] > xp.size - 1
+            or not (np.all(np.isfinite(xp)) and np.all(np.diff(xp) > 0))
+            or not np.all(np.isfinite(fp))
+        ):
+            return None
+        with np.errstate(all="ignore"):
+            slopes = (fp[1:] - fp[:-1]) / (xp[1:] - xp[:-1])[:, None]
+        if not np.all(np.isfinite(slopes)):
+            return None
+        rows = np.ascontiguousarray(np.hstack([slopes, fp[:-1]]))
+        negative_zero = bool(np.any((fp == 0) & np.signbit(fp)))
+        n_thr = self.thrusts.shape[1]
+        thrusts = np.zeros((xp.size + 1, n_thr))
+        thrusts[1 : self.thrusts.shape[0] + 1] = self.thrusts
+        return rows, negative_zero, thrusts
 
     def sample(
         self, times: np.ndarray, current: np.ndarray | None = None, yaw_now: float | None = None
@@ -211,28 +250,49 @@ class Reference:
         thrusts : numpy.ndarray, shape (m, n_thrusters)
         """
         times = np.asarray(times, dtype=float)
-        n_thr = self.thrusts.shape[1]
-        held = np.concatenate([self.held_pose(current), np.zeros(6)])
-        out = np.empty((times.size, 12))
         after = times >= self.end_time
-        out[after] = held
-        if np.any(after) and yaw_now is not None:
-            # turn toward the held heading at turn_rate: from the heading now when
-            # the hold has begun, else from the plan's last heading at its end
-            if self.end_time > times[0]:
-                base, since = float(self.states[-1, 5]), self.end_time
-            else:
-                base, since = float(yaw_now), float(times[0])
-            turn = float(unwrap_near(held[5], base)) - base
-            reach = self.turn_rate * (times[after] - since)
-            out[after, 5] = base + np.sign(turn) * np.minimum(abs(turn), reach)
-        inside = ~after
-        if np.any(inside):
-            for j in range(12):
-                out[inside, j] = np.interp(times[inside], self.times, self.states[:, j])
-        thrusts = np.zeros((times.size - 1, n_thr))
-        if self.thrusts.shape[0]:
-            idx = np.searchsorted(self.times, times[:-1], side="right") - 1
-            ok = (idx >= 0) & (idx < self.thrusts.shape[0]) & ~after[:-1]
-            thrusts[ok] = self.thrusts[idx[ok]]
+        any_after = bool(after.any())
+        idx = np.searchsorted(self.times, times, side="right") - 1  # times[idx] <= t
+        table = self._table
+        if table is None:
+            out = np.empty((times.size, 12))
+            inside = ~after
+            if inside.any():
+                for j in range(12):
+                    out[inside, j] = np.interp(times[inside], self.times, self.states[:, j])
+        else:  # numpy.interp's formula on the 12 columns at once, to the bit
+            rows, negative_zero, _ = table
+            xp = self.times
+            # before the plan its first state (at t = t_0, a node); past it anything
+            # finite: those rows are the held pose's (below)
+            tc = np.minimum(np.maximum(times, xp[0]), xp[-1])
+            jc = np.minimum(np.maximum(idx, 0), xp.size - 2)
+            node = xp[jc]
+            at = np.take(rows, jc, axis=0)
+            out = at[:, :12] * (tc - node)[:, None]
+            out += at[:, 12:]
+            if negative_zero:  # a node's value itself, -0.0 included
+                exact = tc == node
+                out[exact] = self.states[jc[exact]]
+        if any_after:
+            held = np.concatenate([self.held_pose(current), np.zeros(6)])
+            out[after] = held
+            if yaw_now is not None:
+                # turn toward the held heading at turn_rate: from the heading now when
+                # the hold has begun, else from the plan's last heading at its end
+                if self.end_time > times[0]:
+                    base, since = float(self.states[-1, 5]), self.end_time
+                else:
+                    base, since = float(yaw_now), float(times[0])
+                turn = _unwrap_scalar(float(held[5]), base) - base
+                reach = self.turn_rate * (times[after] - since)
+                out[after, 5] = base + np.sign(turn) * np.minimum(abs(turn), reach)
+        if table is not None:  # row idx + 1: zeros before the plan and from its end on
+            thrusts = np.take(table[2], idx[:-1] + 1, axis=0)
+        else:
+            thrusts = np.zeros((times.size - 1, self.thrusts.shape[1]))
+            if self.thrusts.shape[0]:
+                first = idx[:-1]
+                ok = (first >= 0) & (first < self.thrusts.shape[0]) & ~after[:-1]
+                thrusts[ok] = self.thrusts[first[ok]]
         return out, thrusts
