@@ -66,7 +66,7 @@ from ..simulation.integrators import RK4, ButcherTableau
 from ..validation import check_instance, check_integer, check_number, check_state, check_vector
 from .kernel import FunctionKernel
 from .plant import DEFAULT_DISTURBANCE
-from .sensors import Measurement, SensorSuite
+from .sensors import Measurement, SensorSuite, _wrap_at
 
 __all__ = [
     "CURRENT_STATE_NAMES",
@@ -191,6 +191,28 @@ def make_model_error(model: VehicleModel, n_current: int = 2) -> ca.Function:
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
     return angle - 2 * np.pi * np.ceil((angle - np.pi) / (2 * np.pi))
+
+
+try:  # numpy.linalg.solve's own kernels, without its per-call checks and error state
+    from numpy.linalg import _umath_linalg
+
+    _SOLVERS: Any = (_umath_linalg.solve1, _umath_linalg.solve)
+except (ImportError, AttributeError):  # pragma: no cover - another numpy's layout
+    _SOLVERS = None
+
+
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.solve(a, b)`` of a square float ``a`` and a 1-D or 2-D float ``b``.
+
+    The same LAPACK call (the gufunc numpy.linalg.solve calls, ``signature="dd->d"``)
+    without its wrapper's costs; where the result is not finite (a singular ``a``)
+    ``numpy.linalg.solve`` makes it again, and raises its ``LinAlgError``.
+    """
+    if _SOLVERS is not None:
+        out: np.ndarray = _SOLVERS[b.ndim - 1](a, b, signature="dd->d")
+        if np.isfinite(out).all():
+            return out
+    return np.linalg.solve(a, b)
 
 
 class ExtendedKalmanFilter:
@@ -406,6 +428,17 @@ class ExtendedKalmanFilter:
         self.counts_ = {name: {"used": 0, "rejected": 0, "forced": 0} for name in suite.names}
         self._streak = dict.fromkeys(suite.names, 0)
         self._perfect = {name: bool(np.any(suite[name].std == 0)) for name in suite.names}
+        # per sensor what an update reads: its model, outputs, variances, angle outputs
+        self._rows_of: dict[str, tuple[Any, int, np.ndarray, tuple[int, ...]]] = {}
+        for name in suite.names:
+            sensor = suite[name]
+            model = sensor.model()
+            var = np.maximum(sensor.std, NOISE_FLOOR) ** 2
+            angles = tuple(int(i) for i in np.flatnonzero(model.angles))
+            self._rows_of[name] = (model, len(sensor.outputs), var, angles)
+        self._eye = np.eye(n)
+        self._diag_n = np.zeros((n, n))  # np.diag's matrices, refilled: see _diag
+        self._diag_m: dict[int, np.ndarray] = {}
         if measurements:
             self._update(measurements, iterations=3, gated=False)
         return self
@@ -426,14 +459,16 @@ class ExtendedKalmanFilter:
         thrust = np.asarray(thrust, dtype=float)
         s, cov = self.state_, self.covariance_
         qc = self._qc
+        diag = self._diag_n
         for _ in range(count):
             if self._error is not None:
                 qc = self._noise_at(s, thrust)
             s_next, jac = self._predict(s, thrust, h, self._numbers)
             fq = jac * qc
-            cov = jac @ cov @ jac.T + 0.5 * h * (fq @ jac.T + np.diag(qc))
+            diag.flat[:: diag.shape[0] + 1] = qc  # np.diag(qc), zeros off the diagonal
+            cov = jac @ cov @ jac.T + 0.5 * h * (fq @ jac.T + diag)
             s = np.array(s_next)
-        s[3:6] = _wrap(s[3:6])
+        _wrap_at(s, (3, 4, 5))
         self.state_ = s
         self.covariance_ = 0.5 * (cov + cov.T)
         self.time_ += dt
@@ -491,30 +526,34 @@ class ExtendedKalmanFilter:
         self, measurements: Sequence[Measurement], *, iterations: int, gated: bool
     ) -> list[bool]:
         s0, cov = self.state_, self.covariance_
-        rows: list[tuple[str, Any, np.ndarray, np.ndarray]] = []
+        rows: list[tuple[str, Any, np.ndarray, np.ndarray, tuple[int, ...]]] = []
+        rows_of = self._rows_of
         for meas in measurements:
             if not isinstance(meas, Measurement):
                 raise InputError(
                     "measurements", f"must hold Measurement objects, got {type(meas).__name__}"
                 )
-            sensor = self.sensors_[meas.sensor]
+            known = rows_of.get(meas.sensor)
+            if known is None:
+                self.sensors_[meas.sensor]  # its own error: not a sensor of the suite
+                raise RuntimeError(f"internal error: no update rows for {meas.sensor!r}")
+            model, size, var, angles = known
             value = np.asarray(meas.value, dtype=float).reshape(-1)
-            if value.size != len(sensor.outputs) or not np.all(np.isfinite(value)):
+            if value.size != size or not np.isfinite(value).all():
                 raise InputError(
                     "measurements",
                     f"holds a {meas.sensor} sample of {value.size} values or a non-finite one; "
-                    f"expected {len(sensor.outputs)} finite values",
+                    f"expected {size} finite values",
                 )
-            var = np.maximum(sensor.std, NOISE_FLOOR) ** 2
-            rows.append((meas.sensor, sensor.model(), value, var))
+            rows.append((meas.sensor, model, value, var, angles))
         used = [True] * len(rows)
         if not rows:
             return used
         resid, hf, r_diag = self._linearise(rows, s0)
-        innov = hf @ cov @ hf.T + np.diag(r_diag)
+        innov = hf @ cov @ hf.T + self._diag(r_diag)
         if gated:
             k = 0
-            for i, (name, _, value, _) in enumerate(rows):
+            for i, (name, _, value, _, _) in enumerate(rows):
                 block = slice(k, k + value.size)
                 k += value.size
                 if self._perfect[name]:
@@ -523,7 +562,7 @@ class ExtendedKalmanFilter:
                 if r.size == 1:
                     nis = float(r[0] * r[0] / innov[block, block][0, 0])
                 else:
-                    nis = float(r @ np.linalg.solve(innov[block, block], r))
+                    nis = float(r @ _solve(innov[block, block], r))
                 if nis <= self._threshold(r.size):
                     self._streak[name] = 0
                 elif self._streak[name] + 1 >= self.max_rejections_:
@@ -536,7 +575,7 @@ class ExtendedKalmanFilter:
                 rows = [row for row, ok in zip(rows, used, strict=True) if ok]
                 if rows:
                     resid, hf, r_diag = self._linearise(rows, s0)
-                    innov = hf @ cov @ hf.T + np.diag(r_diag)
+                    innov = hf @ cov @ hf.T + self._diag(r_diag)
         for meas, ok in zip(measurements, used, strict=True):
             self.counts_[meas.sensor]["used" if ok else "rejected"] += 1
         if not rows:
@@ -546,30 +585,49 @@ class ExtendedKalmanFilter:
             if it:
                 resid, hf, r_diag = self._linearise(rows, s)
                 resid = resid + hf @ (s - s0)
-                innov = hf @ cov @ hf.T + np.diag(r_diag)
-            gain = np.linalg.solve(innov, hf @ cov).T  # P H^T S^-1 (S, P symmetric)
+                innov = hf @ cov @ hf.T + self._diag(r_diag)
+            gain = _solve(innov, hf @ cov).T  # P H^T S^-1 (S, P symmetric)
             s = s0 + gain @ resid
-        joseph = np.eye(s.size) - gain @ hf
+        joseph = self._eye - gain @ hf
         cov = joseph @ cov @ joseph.T + (gain * r_diag) @ gain.T
-        s[3:6] = _wrap(s[3:6])
+        _wrap_at(s, (3, 4, 5))
         self.state_ = s
         self.covariance_ = 0.5 * (cov + cov.T)
         return used
 
+    def _diag(self, values: np.ndarray) -> np.ndarray:
+        """``np.diag(values)`` in a matrix of this size kept for it (valid until the next
+        call of the same size: add it at once)."""
+        m = values.size
+        out = self._diag_m.get(m)
+        if out is None:
+            out = self._diag_m[m] = np.zeros((m, m))
+        out.flat[:: m + 1] = values
+        return out
+
     def _linearise(
-        self, rows: Sequence[tuple[str, Any, np.ndarray, np.ndarray]], s: np.ndarray
+        self,
+        rows: Sequence[tuple[str, Any, np.ndarray, np.ndarray, tuple[int, ...]]],
+        s: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Stacked residuals y - h(s) (angles wrapped), Jacobians (m, n) and variances."""
+        if len(rows) == 1:  # one sensor: its own arrays, no stacking
+            _, model, value, var, angles = rows[0]
+            y_hat, jac = model.evaluate(s)
+            r = value - y_hat
+            _wrap_at(r, angles)
+            hf = np.zeros((value.size, s.size))
+            hf[:, :12] = jac
+            return r, hf, var
         m = sum(row[2].size for row in rows)
         resid = np.empty(m)
         hf = np.zeros((m, s.size))
         k = 0
-        for _, model, value, _ in rows:
+        for _, model, value, _, angles in rows:
             y_hat, jac = model.evaluate(s)
             size = value.size
             r = value - y_hat
-            if model.any_angle:
-                r[model.angles] = _wrap(r[model.angles])
+            _wrap_at(r, angles)
             resid[k : k + size] = r
             hf[k : k + size, :12] = jac
             k += size

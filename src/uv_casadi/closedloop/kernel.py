@@ -110,7 +110,12 @@ class FunctionKernel:
                 for out, shape in zip(result, self._shapes_out, strict=True)
             ]
         for buf, value in zip(self._in, inputs, strict=True):
-            buf[:] = np.asarray(value, dtype=float).reshape(-1, order="F")
+            if type(value) is float or (
+                type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 1
+            ):  # the closed loop's inputs: no conversion needed
+                buf[:] = value
+            else:
+                buf[:] = np.asarray(value, dtype=float).reshape(-1, order="F")
         _, fn, _ = self._c
         if fn(self._arg, self._res, self._iw, self._w, 0):
             raise RuntimeError(f"compiled {self.function.name()}: evaluation failed")

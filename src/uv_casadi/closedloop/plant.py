@@ -305,6 +305,8 @@ class Plant:
             (model.structure, self.compiled),
             lambda: FunctionKernel(model.parametric.actual_thrust, self.compiled),
         )
+        self._disturbed = bool(np.any(dist > 0))
+        self._kick_scale = dist / np.sqrt(dt)  # the kicks' standard deviations per step
         return self
 
     @property
@@ -337,17 +339,20 @@ class Plant:
         NonFiniteStateError
             When the state goes NaN or infinite.
         """
-        n_thr = self.model_.n_thrusters
-        f = check_vector("thrust", thrust, n_thr, unit="N")
+        f = check_vector("thrust", thrust, self.model_.n_thrusters, unit="N")
         n = check_integer("n_steps", n_steps, minimum=1)
+        return self._advance(f, n)
+
+    def _advance(self, f: np.ndarray, n: int) -> PlantSegment:
+        """:meth:`advance` of a thrust and a step count already checked (the closed loop's:
+        finite, of the thrusters' count; at least one step)."""
+        n_thr = f.size
         dt = self.dt_
         current = self.ocean_current_.profile(n, dt, self._rng_current, start=self.current_)
         inputs = np.empty((n, n_thr + 6))
         inputs[:, :n_thr] = f
-        if np.any(self.disturbance_ > 0):
-            inputs[:, n_thr:] = self._rng_disturbance.standard_normal((n, 6)) * (
-                self.disturbance_ / np.sqrt(dt)
-            )
+        if self._disturbed:
+            inputs[:, n_thr:] = self._rng_disturbance.standard_normal((n, 6)) * self._kick_scale
         else:
             inputs[:, n_thr:] = 0.0
         states, euler, done = self._runner(self.state_, inputs, dt, self._numbers, current[:n])

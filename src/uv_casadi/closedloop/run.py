@@ -149,7 +149,7 @@ def run_closed_loop(
             fk = profile[k]
         else:
             fk = np.asarray(law(tk, estimator.estimate), dtype=float).reshape(-1)
-            if fk.size != n_thr or not np.all(np.isfinite(fk)):
+            if fk.size != n_thr or not np.isfinite(fk).all():
                 raise InputError(
                     "thrust",
                     f"as a function must return {n_thr} finite values, got {fk!r} at t = {tk:g} s",
@@ -157,7 +157,7 @@ def run_closed_loop(
         commanded[k] = fk
         if actual is not None:
             actual[k] = plant.actual_thrust(fk)
-        segment = plant.advance(fk, m)
+        segment = plant._advance(fk, m)  # fk checked: finite, n_thr values
         first = k * m
         samples = schedule.measurements(first + 1, first + m, segment.euler_states[1:])
         i = 0

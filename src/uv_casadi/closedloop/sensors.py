@@ -27,9 +27,10 @@ a TOML ``[sensors]`` section to read and change.
 
 from __future__ import annotations
 
+import bisect
 import functools
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -430,6 +431,22 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return angle - 2 * np.pi * np.ceil((angle - np.pi) / (2 * np.pi))
 
 
+def _wrap_at(values: np.ndarray, indices: Sequence[int]) -> None:
+    """:func:`_wrap` of ``values[indices]``, in place, element by element in Python
+    arithmetic (the same IEEE operations: ``math.ceil`` of a finite float is exact, and
+    a zero ceiling gets the sign ``np.ceil`` gives it); a non-finite element goes through
+    numpy, as before."""
+    two_pi = 2 * np.pi
+    for i in indices:
+        a = float(values[i])
+        if math.isfinite(a):
+            x = (a - np.pi) / two_pi
+            c = float(math.ceil(x)) or math.copysign(0.0, x)  # ceil(-0.5) is -0.0
+            values[i] = a - two_pi * c
+        else:
+            values[i : i + 1] = _wrap(values[i : i + 1])
+
+
 class SensorSchedule:
     """The samples of one run: when each sensor samples, its noise and its drop-outs.
 
@@ -476,6 +493,14 @@ class SensorSchedule:
         self._event_sensor = which[order_of]
         self._event_sample = sample[order_of]
         self._models = [suite[name].model() for name in suite.names]
+        # what measurements() reads, as Python lists: no numpy call per sample
+        self._names = suite.names
+        self._steps_list: list[int] = self._event_step.tolist()
+        self._events = list(
+            zip(self._steps_list, self._event_sensor.tolist(), self._event_sample.tolist(),
+                strict=True)
+        )  # fmt: skip
+        self._angles = [tuple(int(i) for i in np.flatnonzero(m.angles)) for m in self._models]
 
     def measurements(self, first: int, last: int, states: np.ndarray) -> list[Measurement]:
         """The samples taken at plant steps ``first .. last`` (inclusive), in time order.
@@ -492,18 +517,15 @@ class SensorSchedule:
         list of Measurement
             Ordered by time, then by the suite's order; lost samples left out.
         """
-        lo, hi = np.searchsorted(self._event_step, [first, last + 1])
-        names = self.suite.names
+        steps = self._steps_list  # np.searchsorted's side="left" is bisect_left
+        lo, hi = bisect.bisect_left(steps, first), bisect.bisect_left(steps, last + 1)
+        names = self._names
         out: list[Measurement] = []
-        for e in range(int(lo), int(hi)):
-            step = int(self._event_step[e])
-            which = int(self._event_sensor[e])
+        for step, which, sample in self._events[lo:hi]:
             name = names[which]
-            model = self._models[which]
-            value, _ = model.evaluate(states[step - first])
-            value = value + self._noise[name][self._event_sample[e]]
-            if model.any_angle:
-                value[model.angles] = _wrap(value[model.angles])
+            value, _ = self._models[which].evaluate(states[step - first])
+            value = value + self._noise[name][sample]
+            _wrap_at(value, self._angles[which])
             out.append(Measurement(name, step * self.dt, value))
         return out
 
