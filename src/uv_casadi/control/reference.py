@@ -235,6 +235,24 @@ class Reference:
         thrusts[1 : self.thrusts.shape[0] + 1] = self.thrusts
         return rows, negative_zero, thrusts
 
+    def _held_rows(
+        self, times: np.ndarray, current: np.ndarray | None, yaw_now: float | None
+    ) -> np.ndarray:
+        """:meth:`sample`'s states where every time is past the plan's end (the same
+        operations on every row that its masks select then)."""
+        held = np.concatenate([self.held_pose(current), np.zeros(6)])
+        out = np.empty((times.size, 12))
+        out[:] = held
+        if yaw_now is not None:
+            if self.end_time > times[0]:  # as in sample(); never here (times[0] >= end)
+                base, since = float(self.states[-1, 5]), self.end_time
+            else:
+                base, since = float(yaw_now), float(times[0])
+            turn = _unwrap_scalar(float(held[5]), base) - base
+            reach = self.turn_rate * (times - since)
+            out[:, 5] = base + np.sign(turn) * np.minimum(abs(turn), reach)
+        return out
+
     def sample(
         self, times: np.ndarray, current: np.ndarray | None = None, yaw_now: float | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -252,6 +270,10 @@ class Reference:
         times = np.asarray(times, dtype=float)
         after = times >= self.end_time
         any_after = bool(after.any())
+        if any_after and bool(after.all()):  # the hold alone: nothing to interpolate
+            return self._held_rows(times, current, yaw_now), np.zeros(
+                (times.size - 1, self.thrusts.shape[1])
+            )
         idx = np.searchsorted(self.times, times, side="right") - 1  # times[idx] <= t
         table = self._table
         if table is None:
