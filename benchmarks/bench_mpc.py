@@ -15,7 +15,10 @@ unlike the model (``draw_plant`` seed 1), perfect sensors:
 Per step: the first step, the median and the 99th percentile of the
 controller's wall time, and the ratio of the plain controller's median to
 each; and the closed loop's speed against real time (simulated seconds per
-wall second, plant and estimator included).
+wall second, plant and estimator included).  A warm-up run of 1 s comes
+first: the process's first closed loop generates and loads the plant's and
+the estimator's C (about half a second, once per process), which is printed
+on its own and not charged to the first row.
 
 **Monte Carlo.** ``--runs`` random plants (drag, added mass, lift, CB height
 +-20 %, gains +-5 %, 0.1 s lag) in a horizontal current of up to 0.3 m/s from
@@ -160,6 +163,16 @@ def time_plain(model: Any, plan: Any, steps: int) -> dict[str, float]:
             "p99": float(np.percentile(st[1:], 99)), "realtime": steps * 0.1 / wall}  # fmt: skip
 
 
+def warm_up(model: Any, plan: Any, period: float) -> float:
+    """Wall time (s) of a 1 s closed loop: the process's first builds the plant's and the
+    estimator's kernels (their C generated, compiled or loaded from the disk cache)."""
+    mpc = NonlinearMPC(model, Reference.track(plan))
+    plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
+    wall0 = time.perf_counter()
+    closed_loop(mpc, plant, sensors="perfect", t_final=1.0, seed=1, period=period)
+    return time.perf_counter() - wall0
+
+
 def time_package(
     model: Any, plan: Any, method: str, t_final: float, period: float = 0.1
 ) -> dict[str, float]:
@@ -248,6 +261,9 @@ def main() -> None:
     ap.add_argument("--speed-only", action="store_true", help="no Monte Carlo (as --runs 0)")
     ap.add_argument("--oracle", action="store_true",
                     help="Monte Carlo with the true current told to the controller")  # fmt: skip
+    ap.add_argument("--plan-time", type=float, default=20.0,
+                    help="length (s) of the plan to the target the controller tracks "
+                         "(the Monte Carlo's and the speed rows'; default 20)")  # fmt: skip
     args = ap.parse_args()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()  # fmt: skip
@@ -256,7 +272,8 @@ def main() -> None:
         f"casadi {getattr(ca, '__version__', '?')}"
     )
     model = build_model(terms="full")
-    plan = Planner(model, intervals=100, t_final=20.0).solve(TARGET)
+    plan = Planner(model, intervals=100, t_final=args.plan_time).solve(TARGET)
+    print(f"plan: {args.plan_time:g} s to the target, 100 intervals")
     if not args.skip_speed:
         try:
             load0 = " ".join(f"{v:.2f}" for v in os.getloadavg())
@@ -265,6 +282,9 @@ def main() -> None:
         print(f"load average (1, 5, 15 min) at the start: {load0}")
         steps = 20 if args.quick else 60
         periods = [float(p) for p in args.periods.split(",")]
+        setup = warm_up(model, plan, periods[0])
+        print(f"warm-up, the process's first closed loop (1 s simulated, its kernels built): "
+              f"{setup:.2f} s")  # fmt: skip
         rows: dict[str, dict[str, float]] = {}
         for i, period in enumerate(periods):
             tag = "" if i == 0 else f" ({period:g} s)"
