@@ -550,7 +550,8 @@ class ExtendedKalmanFilter:
         if not rows:
             return used
         resid, hf, r_diag = self._linearise(rows, s0)
-        innov = hf @ cov @ hf.T + self._diag(r_diag)
+        hp = hf @ cov  # H P, the left factor of H P H^T (Python's @ groups from the left)
+        innov = hp @ hf.T + self._diag(r_diag)
         if gated:
             k = 0
             for i, (name, _, value, _, _) in enumerate(rows):
@@ -575,7 +576,8 @@ class ExtendedKalmanFilter:
                 rows = [row for row, ok in zip(rows, used, strict=True) if ok]
                 if rows:
                     resid, hf, r_diag = self._linearise(rows, s0)
-                    innov = hf @ cov @ hf.T + self._diag(r_diag)
+                    hp = hf @ cov
+                    innov = hp @ hf.T + self._diag(r_diag)
         for meas, ok in zip(measurements, used, strict=True):
             self.counts_[meas.sensor]["used" if ok else "rejected"] += 1
         if not rows:
@@ -585,8 +587,9 @@ class ExtendedKalmanFilter:
             if it:
                 resid, hf, r_diag = self._linearise(rows, s)
                 resid = resid + hf @ (s - s0)
-                innov = hf @ cov @ hf.T + self._diag(r_diag)
-            gain = _solve(innov, hf @ cov).T  # P H^T S^-1 (S, P symmetric)
+                hp = hf @ cov
+                innov = hp @ hf.T + self._diag(r_diag)
+            gain = _solve(innov, hp).T  # P H^T S^-1 (S, P symmetric)
             s = s0 + gain @ resid
         joseph = self._eye - gain @ hf
         cov = joseph @ cov @ joseph.T + (gain * r_diag) @ gain.T
