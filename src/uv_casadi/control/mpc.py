@@ -101,6 +101,12 @@ saturated): its states are then simulated afresh from its first node under its t
 the step takes damped Gauss-Newton iterations with a line search on the simulated cost
 (as the first step does, at most ``max_iterations``) rather than one full step, and it is
 flagged ``"reseeded"`` (or ``"budget"`` where those iterations do not converge)."""
+HEADING_ACCEPT_SIGMAS = 3.0
+"""The held heading turns to face the estimated current once its horizontal speed exceeds
+this many of its standard deviations (and the reference's ``current_threshold``)."""
+HEADING_RELEASE_SIGMAS = 2.0
+"""Having turned, the held heading turns back to the target's only once the estimate's
+horizontal speed falls below this many of its standard deviations (or the threshold)."""
 
 
 def _weights(name: str, value: Any, n: int) -> np.ndarray:
@@ -1091,6 +1097,7 @@ class NonlinearMPC:
         self._prepared: dict[str, Any] | None = None
         self._current: np.ndarray | None = None
         self._heading_current = np.zeros(3)
+        self._facing = False  # the held heading faced the current at the last step
         self._binding = False  # a bound bound at the last QP
         self.n_flagged = 0
         return self
@@ -1198,10 +1205,14 @@ class NonlinearMPC:
         """Preparation phase at control time ``t`` (s): shift, linearise, condense.
 
         ``current`` is the estimated current (NED, m/s) the model uses;
-        ``current_std`` its standard deviations (m/s): the held heading faces
-        the current only where its horizontal speed exceeds three of them
-        (and the reference's ``current_threshold``), since below that it is
-        indistinguishable from the model's own error.
+        ``current_std`` its standard deviations (m/s): the held heading turns
+        to face the current once its horizontal speed exceeds three of them
+        (``HEADING_ACCEPT_SIGMAS``, and the reference's
+        ``current_threshold``), since below that it is indistinguishable from
+        the model's own error, and turns back to the target's heading only
+        below two (``HEADING_RELEASE_SIGMAS``): at rest the estimate's
+        spread grows, and a single threshold made the reference jump by up to
+        180 deg and back as the speed crossed it.
         """
         wall0 = time.perf_counter()
         c = np.zeros(3) if current is None else np.asarray(current, dtype=float).reshape(3)
@@ -1212,13 +1223,17 @@ class NonlinearMPC:
             alpha = 1.0 - np.exp(-max(float(t) - self._t, 0.0) / tau)
             self._current = self._current + alpha * (c - self._current)
         c = self._current.copy()
-        heading = c.copy()
+        speed = float(np.hypot(c[0], c[1]))
+        strong = speed > getattr(self.reference, "current_threshold", 0.0)
         if current_std is not None:
             sd = np.zeros(3)
             given = np.asarray(current_std, dtype=float).reshape(-1)[:3]
             sd[: given.size] = given
-            if np.hypot(c[0], c[1]) <= 3.0 * np.hypot(sd[0], sd[1]):
-                heading[:] = 0.0
+            # turn into it beyond three standard deviations, turn back below two
+            k = HEADING_RELEASE_SIGMAS if self._facing else HEADING_ACCEPT_SIGMAS
+            strong = strong and speed > k * float(np.hypot(sd[0], sd[1]))
+        self._facing = strong
+        heading = c.copy() if strong else np.zeros(3)
         self._heading_current = heading
         numbers = self._numbers.copy()
         numbers[self._current_slice] = c

@@ -179,3 +179,28 @@ def test_a_saturated_hold_far_away_converges(model: VehicleModel, compiled: bool
     assert res.n_flagged <= 2
     assert np.all(np.abs(res.thrust) <= 15.0 + 1e-9)
     assert res.position_error()[-1] < 0.05
+
+
+def test_the_held_heading_does_not_jump_back_to_the_target_at_rest(model: VehicleModel) -> None:
+    """A plant unlike the model only in its 0.1 s thrust lag, in a 0.045 m/s current
+    (``draw_plant`` seed 64), the plan 10 s long: at rest the estimate's spread grows until
+    its speed (0.039 m/s) fell under three of its standard deviations (0.040 m/s) at 36.5 s,
+    and the held heading jumped 33 deg back to the target's for a step (the hull swung 11
+    deg after it: 13.1 deg of attitude error over 30-40 s). With the release at two
+    standard deviations it stays within 3.7 deg of the water's direction from the end of
+    the plan on (3.2 deg of attitude error: the estimate's own bias on this plant)."""
+    plan = Planner(model, intervals=100, t_final=10.0).solve(TARGET)
+    assert plan.success
+    lag_only = Mismatch(current_speed=0.3, drag=0.0, added_mass=0.0, lift=0.0, cb_height=0.0,
+                        thrust_gain=0.0)  # fmt: skip
+    plant, drawn = draw_plant(model.params, 64, lag_only, disturbance=CALM)
+    current = np.asarray(drawn["current"], dtype=float)
+    assert 0.04 < math.hypot(current[0], current[1]) < 0.05
+    result = closed_loop(NonlinearMPC(model, Reference.track(plan)), plant, sensors="perfect",
+                         t_final=40.0, period=0.1, seed=64)  # fmt: skip
+    allowed = allowed_pose(TARGET, current)
+    off = np.degrees(np.angle(np.exp(1j * (result.held_pose[:, 5] - allowed[5]))))
+    assert np.abs(off[result.t >= 12.0]).max() < 5.0
+    pos, att = result.hold_error(30.0, allowed)
+    assert pos < 0.05
+    assert math.degrees(att) < 5.0

@@ -372,3 +372,52 @@ def test_the_rollout_without_jacobians_is_the_intervals_next_state(model: Vehicl
         for k in range(7):  # the interval with its Jacobians, one at a time
             want[k + 1] = ctl._kernel(want[k : k + 1], U[k : k + 1], h, numbers)[0][0]
         assert np.array_equal(ctl._simulate(x0, U, numbers), want), compiled
+
+
+def test_the_held_heading_turns_into_a_current_at_3_sd_and_back_below_2(
+    model: VehicleModel,
+) -> None:
+    """At rest the current's estimate grows less certain (its random walk, weak evidence):
+    with one threshold at three standard deviations the held heading turned back to the
+    target's as the estimate's speed crossed it, a jump of the reference by up to 180 deg
+    (seen on a plant with only the thrust lag unlike the model, in a 0.045 m/s current:
+    0.039 m/s against three sd of 0.040). Having turned into the current it now turns
+    back only below two; a new established current is followed, and ``reset`` forgets."""
+    ctl = NonlinearMPC(model, Reference.hold([0.0, 0.0, 0.0, 0.0, 0.0, 0.3]), intervals=10,
+                       current_filter=0.0)  # fmt: skip
+    x = np.zeros(12)
+    c = np.array([0.05, 0.0, 0.0])
+
+    def faced(controller: NonlinearMPC) -> np.ndarray:
+        current = controller.heading_current
+        assert current is not None
+        return current
+
+    def held_yaw() -> float:
+        return float(ctl.reference.held_pose(ctl.heading_current)[5])
+
+    doubt = [0.012, 0.012, 0.0]  # hypot 0.017: 0.05 m/s is under three of it, 0.04 over two
+    ctl.control(0.0, x, c, doubt)
+    assert np.array_equal(faced(ctl), np.zeros(3))
+    assert held_yaw() == pytest.approx(0.3)
+    ctl.control(0.1, x, c, [0.005, 0.005, 0.0])  # established: faces it
+    assert np.array_equal(faced(ctl), c)
+    assert np.cos(held_yaw() - heading_into_current(c)) == pytest.approx(1.0)
+    ctl.control(0.2, x, 0.8 * c, doubt)  # between two and three sd: keeps facing it
+    assert np.array_equal(faced(ctl), 0.8 * c)
+    assert np.cos(held_yaw() - heading_into_current(c)) == pytest.approx(1.0)
+    ctl.control(0.3, x, 0.8 * c, [0.02, 0.02, 0.0])  # under two: back to the target's
+    assert np.array_equal(faced(ctl), np.zeros(3))
+    assert held_yaw() == pytest.approx(0.3)
+    turned = np.array([0.0, 0.06, 0.0])
+    ctl.control(0.4, x, turned, [0.005, 0.005, 0.0])  # a new established current: followed
+    assert np.array_equal(faced(ctl), turned)
+    below = NonlinearMPC(model, Reference.hold([0.0, 0.0, 0.0, 0.0, 0.0, 0.3],
+                                               current_threshold=0.1), intervals=10,
+                         current_filter=0.0)  # fmt: skip
+    below.control(0.0, x, c, [0.001, 0.001, 0.0])  # certain, but under the reference's threshold
+    assert np.array_equal(faced(below), np.zeros(3))
+    ctl.reset()
+    assert ctl.heading_current is None
+    ctl.control(0.0, x, 0.8 * c, doubt)  # not facing after a reset: three sd again
+    assert np.array_equal(faced(ctl), np.zeros(3))
