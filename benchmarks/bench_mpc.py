@@ -25,7 +25,11 @@ on its own and not charged to the first row.
 a uniform direction, unknown to the controller (seeded: run ``i`` draws
 with seed ``i``); each 40 s, errors over 30-40 s against the pose the true
 current allows (:func:`uv_casadi.control.allowed_pose`: the target's position,
-level, facing into the water in any current).  A run succeeds within 0.05 m
+level, facing into the water in any current).  The controller tracks a plan
+of ``--plan-time`` s (default 10: arriving at 10 s leaves 20 s for the turn
+into the current and the slow sideways settling of a hull with no sideways
+force before the errors are taken; with the 20 s plan of the speed rows,
+fewer runs settle in time).  A run succeeds within 0.05 m
 and 1 deg with perfect sensors (0.2 m and 3 deg with ``--sensors default``).
 For comparison the success against the pose the controller itself holds
 (the heading into the current it *estimates*) is printed too.  ``--oracle``
@@ -261,9 +265,9 @@ def main() -> None:
     ap.add_argument("--speed-only", action="store_true", help="no Monte Carlo (as --runs 0)")
     ap.add_argument("--oracle", action="store_true",
                     help="Monte Carlo with the true current told to the controller")  # fmt: skip
-    ap.add_argument("--plan-time", type=float, default=20.0,
-                    help="length (s) of the plan to the target the controller tracks "
-                         "(the Monte Carlo's and the speed rows'; default 20)")  # fmt: skip
+    ap.add_argument("--plan-time", type=float, default=10.0,
+                    help="length (s) of the Monte Carlo's plan to the target (default 10; "
+                         "the speed rows always track the 20 s plan)")  # fmt: skip
     args = ap.parse_args()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()  # fmt: skip
@@ -272,8 +276,7 @@ def main() -> None:
         f"casadi {getattr(ca, '__version__', '?')}"
     )
     model = build_model(terms="full")
-    plan = Planner(model, intervals=100, t_final=args.plan_time).solve(TARGET)
-    print(f"plan: {args.plan_time:g} s to the target, 100 intervals")
+    plan = Planner(model, intervals=100, t_final=20.0).solve(TARGET)
     if not args.skip_speed:
         try:
             load0 = " ".join(f"{v:.2f}" for v in os.getloadavg())
@@ -318,7 +321,9 @@ def main() -> None:
     if args.speed_only:
         runs = 0
     if runs:
-        monte_carlo(model, plan, runs, args.sensors, args.oracle)
+        mc_plan = Planner(model, intervals=100, t_final=args.plan_time).solve(TARGET)
+        print(f"\nMonte Carlo plan: {args.plan_time:g} s to the target, 100 intervals")
+        monte_carlo(model, mc_plan, runs, args.sensors, args.oracle)
 
 
 if __name__ == "__main__":
