@@ -41,7 +41,7 @@ Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_mpc.py`` (``--quick``:
 fewer steps of the plain controller and 10 Monte Carlo runs; ``--runs N``;
 ``--periods 0.1,0.2``: this package's control periods (s), the default;
 ``--speed-only``: the speed table alone, no Monte Carlo; ``--skip-speed``: the
-Monte Carlo alone).
+Monte Carlo alone; ``--plan-time S``: the Monte Carlo's plan, 10 s by default).
 One BLAS thread: the controller's matrices are small, and a second thread
 only contends with the plant on a 2-core machine.
 """
