@@ -66,7 +66,7 @@ from ..simulation.integrators import RK4, ButcherTableau
 from ..validation import check_instance, check_integer, check_number, check_state, check_vector
 from .kernel import FunctionKernel
 from .plant import DEFAULT_DISTURBANCE
-from .sensors import Measurement, SensorSuite, _wrap_at
+from .sensors import Measurement, SensorSuite, _wrap, _wrap_at
 
 __all__ = [
     "CURRENT_STATE_NAMES",
@@ -187,10 +187,6 @@ def make_model_error(model: VehicleModel, n_current: int = 2) -> ca.Function:
         "ekf_model_error", [s, f, numbers], [ca.densify(free), ca.densify(full - free)],
         ["state", "thrust", "numbers"], ["hydro", "thrust_part"],
     )  # fmt: skip
-
-
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return angle - 2 * np.pi * np.ceil((angle - np.pi) / (2 * np.pi))
 
 
 try:  # numpy.linalg.solve's own kernels, without its per-call checks and error state
@@ -655,4 +651,4 @@ class ExtendedKalmanFilter:
     @property
     def std_(self) -> np.ndarray:
         """Standard deviations of the estimate, shape (n,)."""
-        return np.sqrt(np.diag(self.covariance_))
+        return np.sqrt(self.covariance_.diagonal())

@@ -270,9 +270,7 @@ def closed_loop(
     n_total = round(t_final / period) if period > 0 else 0
 
     def law(t: float, _estimate: np.ndarray) -> np.ndarray:
-        # ekf.std_[12:]: the current's standard deviations
-        current_std = np.sqrt(ekf.covariance_.diagonal()[12:])
-        step = controller.control(t, ekf.estimate, ekf.current_estimate, current_std)
+        step = controller.control(t, ekf.estimate, ekf.current_estimate, ekf.std_[12:])
         steps.append(step)
         held.append(_held(controller, ekf))
         if progress is not None:

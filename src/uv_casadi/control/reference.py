@@ -235,23 +235,23 @@ class Reference:
         thrusts[1 : self.thrusts.shape[0] + 1] = self.thrusts
         return rows, negative_zero, thrusts
 
-    def _held_rows(
-        self, times: np.ndarray, current: np.ndarray | None, yaw_now: float | None
-    ) -> np.ndarray:
-        """:meth:`sample`'s states where every time is past the plan's end (the same
-        operations on every row that its masks select then)."""
+    def _fill_held(
+        self, out: np.ndarray, sel: Any, times: np.ndarray, current: np.ndarray | None,
+        yaw_now: float | None,
+    ) -> None:  # fmt: skip
+        """:meth:`sample`'s rows ``out[sel]`` at ``times[sel]``, all past the plan's end: the
+        held pose, its heading turning toward the one held at ``turn_rate`` (from the heading
+        now when the hold has begun, else from the plan's last heading at its end)."""
         held = np.concatenate([self.held_pose(current), np.zeros(6)])
-        out = np.empty((times.size, 12))
-        out[:] = held
+        out[sel] = held
         if yaw_now is not None:
-            if self.end_time > times[0]:  # as in sample(); never here (times[0] >= end)
+            if self.end_time > times[0]:
                 base, since = float(self.states[-1, 5]), self.end_time
             else:
                 base, since = float(yaw_now), float(times[0])
             turn = _unwrap_scalar(float(held[5]), base) - base
-            reach = self.turn_rate * (times - since)
-            out[:, 5] = base + np.sign(turn) * np.minimum(abs(turn), reach)
-        return out
+            reach = self.turn_rate * (times[sel] - since)
+            out[sel, 5] = base + np.sign(turn) * np.minimum(abs(turn), reach)
 
     def sample(
         self, times: np.ndarray, current: np.ndarray | None = None, yaw_now: float | None = None
@@ -271,9 +271,9 @@ class Reference:
         after = times >= self.end_time
         any_after = bool(after.any())
         if any_after and bool(after.all()):  # the hold alone: nothing to interpolate
-            return self._held_rows(times, current, yaw_now), np.zeros(
-                (times.size - 1, self.thrusts.shape[1])
-            )
+            held = np.empty((times.size, 12))
+            self._fill_held(held, slice(None), times, current, yaw_now)
+            return held, np.zeros((times.size - 1, self.thrusts.shape[1]))
         idx = np.searchsorted(self.times, times, side="right") - 1  # times[idx] <= t
         table = self._table
         if table is None:
@@ -297,18 +297,7 @@ class Reference:
                 exact = tc == node
                 out[exact] = self.states[jc[exact]]
         if any_after:
-            held = np.concatenate([self.held_pose(current), np.zeros(6)])
-            out[after] = held
-            if yaw_now is not None:
-                # turn toward the held heading at turn_rate: from the heading now when
-                # the hold has begun, else from the plan's last heading at its end
-                if self.end_time > times[0]:
-                    base, since = float(self.states[-1, 5]), self.end_time
-                else:
-                    base, since = float(yaw_now), float(times[0])
-                turn = _unwrap_scalar(float(held[5]), base) - base
-                reach = self.turn_rate * (times[after] - since)
-                out[after, 5] = base + np.sign(turn) * np.minimum(abs(turn), reach)
+            self._fill_held(out, after, times, current, yaw_now)
         if table is not None:  # row idx + 1: zeros before the plan and from its end on
             thrusts = np.take(table[2], idx[:-1] + 1, axis=0)
         else:
