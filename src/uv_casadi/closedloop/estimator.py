@@ -257,6 +257,15 @@ class ExtendedKalmanFilter:
         is likely wrong, and a gate must not lock it out.  Default 10.
     max_step : float, optional
         Longest prediction step (s); default 0.1.
+    thrust_time_constant : float or None, optional
+        The thrusters' first-order time constant (s) as the filter takes it:
+        the thrust it predicts with follows the commanded thrust through
+        ``df/dt = (u - f) / T``, not at once.  Each prediction step (at most
+        ``T / 2`` long with it) uses the exact mean of that thrust over the
+        step, so the impulse over a period is exact.  Default ``None``: the
+        commanded thrust at once, as the controller's model takes it.  A
+        vehicle whose thrusters lag should not have the filter read the
+        lag's delay as water (docs/mpc.md).
     compiled : bool or None, optional
         Compile the prediction to C (``None``: unless ``UV_CASADI_NO_COMPILE``
         is set).
@@ -272,6 +281,9 @@ class ExtendedKalmanFilter:
     counts_ : dict
         Per sensor: samples ``used``, ``rejected`` by the gate, and
         ``forced`` through it after ``max_rejections``.
+    thrust_actual_ : numpy.ndarray or None, shape (n_thrusters,)
+        With ``thrust_time_constant``: the thrust the filter takes the
+        thrusters to deliver now (N), zero at :meth:`start`; else ``None``.
     """
 
     def __init__(
@@ -290,6 +302,7 @@ class ExtendedKalmanFilter:
         gate: float | None = 0.999,
         max_rejections: int = 10,
         max_step: float = 0.1,
+        thrust_time_constant: float | None = None,
         compiled: bool | None = None,
     ) -> None:
         self.model = model
@@ -305,6 +318,7 @@ class ExtendedKalmanFilter:
         self.gate = gate
         self.max_rejections = max_rejections
         self.max_step = max_step
+        self.thrust_time_constant = thrust_time_constant
         self.compiled = compiled
 
     @property
@@ -389,6 +403,11 @@ class ExtendedKalmanFilter:
             if gate >= 1.0:
                 raise InputError("gate", f"must be a probability below 1 (or None), got {gate!r}")
         self.max_step_ = check_number("max_step", self.max_step, unit="s", positive=True)
+        lag = self.thrust_time_constant
+        self._lag = None if lag is None else check_number(
+            "thrust_time_constant", lag, unit="s", positive=True
+        )  # fmt: skip
+        self.thrust_actual_ = None if lag is None else np.zeros(self.model.n_thrusters)
         self.max_rejections_ = check_integer("max_rejections", self.max_rejections, minimum=1)
         time0 = check_number("time", time, unit="s")
 
@@ -450,13 +469,23 @@ class ExtendedKalmanFilter:
             raise InputError("dt", f"must be a non-negative finite time step (s), got {dt!r}")
         if dt == 0:
             return
-        count = max(1, math.ceil(dt / self.max_step_ - 1e-9))
+        lag = self._lag
+        longest = self.max_step_ if lag is None else min(self.max_step_, 0.5 * lag)
+        count = max(1, math.ceil(dt / longest - 1e-9))
         h = dt / count
-        thrust = np.asarray(thrust, dtype=float)
+        thrust = command = np.asarray(thrust, dtype=float)
+        if lag is not None:
+            decay = math.exp(-h / lag)
+            share = lag / h * (1.0 - decay)  # mean of exp(-t / lag) over the step
+            actual = self.thrust_actual_
+            assert actual is not None
         s, cov = self.state_, self.covariance_
         qc = self._qc
         diag = self._diag_n
         for _ in range(count):
+            if lag is not None:  # the lagged thrust's mean over the step, then its end
+                thrust = command + (actual - command) * share
+                actual = command + (actual - command) * decay
             if self._error is not None:
                 qc = self._noise_at(s, thrust)
             s_next, jac = self._predict(s, thrust, h, self._numbers)
@@ -468,6 +497,8 @@ class ExtendedKalmanFilter:
         self.state_ = s
         self.covariance_ = 0.5 * (cov + cov.T)
         self.time_ += dt
+        if lag is not None:
+            self.thrust_actual_ = actual
 
     def _noise_at(self, s: np.ndarray, thrust: np.ndarray) -> np.ndarray:
         """The continuous process noise at the estimate ``s`` under ``thrust``."""

@@ -202,6 +202,7 @@ def run_closed_loop(
                 else np.asarray(estimator.model_error, dtype=float).tolist()
             ),
             "model_error_time": float(estimator.model_error_time),
+            "thrust_time_constant": getattr(estimator, "thrust_time_constant", None),
             "gate": estimator.gate,
         },
         "wall_time_s": wall,

@@ -294,7 +294,11 @@ def closed_loop(
 
 
 def default_estimator(
-    model: VehicleModel, x0: Any = None, *, compiled: bool | None = None
+    model: VehicleModel,
+    x0: Any = None,
+    *,
+    thrust_time_constant: float | None = None,
+    compiled: bool | None = None,
 ) -> ExtendedKalmanFilter:
     """:func:`closed_loop`'s estimator: an EKF on the controller's model, for a plant unlike it.
 
@@ -311,6 +315,10 @@ def default_estimator(
         The controller's model (with the ``current`` term).
     x0 : array (12,), optional
         The known initial state; default at rest at the origin.
+    thrust_time_constant : float or None, optional
+        The thrusters' time constant (s) if known, as
+        :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`; default ``None``
+        (the thrust at once, as the controller's model takes it).
     compiled : bool or None, optional
         As :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`.
 
@@ -324,7 +332,8 @@ def default_estimator(
     return ExtendedKalmanFilter(
         model, estimate0=start, initial_std=KNOWN_START_STD,
         process_noise=DEFAULT_PROCESS_NOISE, model_error=MISMATCH_MODEL_ERROR,
-        model_error_time=MISMATCH_MODEL_ERROR_TIME, compiled=compiled,
+        model_error_time=MISMATCH_MODEL_ERROR_TIME, thrust_time_constant=thrust_time_constant,
+        compiled=compiled,
     )  # fmt: skip
 
 

@@ -303,3 +303,49 @@ def test_model_error_compiled_is_the_interpreted_filter(full_model: VehicleModel
         pytest.skip("no C compiler")
     np.testing.assert_array_equal(s_c, s_i)
     np.testing.assert_array_equal(p_c, p_i)
+
+
+def test_the_filter_s_lagged_thrust_is_the_first_order_closed_form(
+    full_model: VehicleModel,
+) -> None:
+    """With ``thrust_time_constant`` T the filter's thrust after t of a command u held from
+    rest is u (1 - exp(-t / T)), however the interval is cut into predictions."""
+    u, tau = np.array([4.0, -2.0, 1.0, 3.0]), 0.1
+    one = started(full_model, SensorSuite.perfect(), thrust_time_constant=tau)
+    np.testing.assert_array_equal(one.thrust_actual_, np.zeros(4))  # at rest at start
+    one.predict(u, 0.3)
+    cut = started(full_model, SensorSuite.perfect(), thrust_time_constant=tau)
+    for dt in (0.1, 0.05, 0.15):
+        cut.predict(u, dt)
+    exact = u * (1.0 - math.exp(-0.3 / tau))
+    np.testing.assert_allclose(one.thrust_actual_, exact, rtol=1e-12)
+    np.testing.assert_allclose(cut.thrust_actual_, exact, rtol=1e-12)
+    plain = started(full_model, SensorSuite.perfect())
+    assert plain.thrust_actual_ is None
+    with pytest.raises(InputError) as err:
+        started(full_model, SensorSuite.perfect(), thrust_time_constant=0.0)
+    assert err.value.argument == "thrust_time_constant"
+
+
+def test_the_lagged_filter_predicts_a_lagged_plant(full_model: VehicleModel) -> None:
+    """On a plant whose thrusters lag 0.1 s (and nothing else unlike the model), the filter
+    told the lag predicts 2 s of changing thrusts (no samples) within a hundredth of the
+    error of the filter that takes the thrust at once."""
+    from uv_casadi.closedloop import Plant
+
+    plant = Plant(full_model.params, time_constant=0.1, disturbance=(0.0,) * 6, dt=0.01)
+    plant.reset(np.zeros(12), seed=0)
+    filters = {
+        lag: started(full_model, SensorSuite.perfect(), thrust_time_constant=lag)
+        for lag in (None, 0.1)
+    }
+    rng = np.random.default_rng(5)
+    for _ in range(20):  # a new command every 0.1 s
+        u = rng.uniform(-10.0, 10.0, 4)
+        plant.advance(u, 10)
+        for ekf in filters.values():
+            ekf.predict(u, 0.1)
+    truth = plant.truth
+    miss = {lag: np.abs(ekf.estimate[6:12] - truth[6:12]).max() for lag, ekf in filters.items()}
+    assert miss[None] > 1e-3  # the lag matters here
+    assert miss[0.1] < 0.01 * miss[None]
