@@ -42,9 +42,9 @@ def test_gauss_markov_is_the_exact_discretisation() -> None:
     """dev_{k+1} = a dev_k + s xi: the residuals have variance walk^2 tau (1 - a^2) / 2."""
     walk, tau, dt, n = 0.01, 20.0, 0.1, 20000
     mean = np.array([0.2, -0.1])
-    rows = OceanCurrent((*mean, 0.0), walk=walk, correlation_time=tau).profile(
-        n, dt, np.random.default_rng(2)
-    )
+    rows = OceanCurrent(
+        (float(mean[0]), float(mean[1]), 0.0), walk=walk, correlation_time=tau
+    ).profile(n, dt, np.random.default_rng(2))
     dev = rows[:, :2] - mean
     a = math.exp(-dt / tau)
     resid = (dev[1:] - a * dev[:-1]).ravel()
