@@ -35,13 +35,22 @@ For comparison the success against the pose the controller itself holds
 (the heading into the current it *estimates*) is printed too.  ``--oracle``
 gives the controller the true current instead of the estimator's (its
 heading into it in any current): what the controller does with the water
-known, the ceiling an estimator could reach.
+known, the ceiling an estimator could reach.  Where the misses come from:
+``--differences drag,lag`` keeps only those of the plant's differences from the
+model (``none``: the current alone; the same seeds, so the same currents);
+``--estimator-knows numbers,lag`` tells the estimator the plant's numbers
+(drag, added mass, lift, CB height, gains) and its thrust lag; ``--current-speed
+0`` draws the plants in still water (the issue's first case, at random).  Per
+band of currents the script prints how far the estimated current ends from the
+true one, beside what facing within the tolerance of the water needs: the
+current's speed times tan(1 deg) across it.
 
 Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_mpc.py`` (``--quick``:
 fewer steps of the plain controller and 10 Monte Carlo runs; ``--runs N``;
 ``--periods 0.1,0.2``: this package's control periods (s), the default;
 ``--speed-only``: the speed table alone, no Monte Carlo; ``--skip-speed``: the
-Monte Carlo alone; ``--plan-time S``: the Monte Carlo's plan, 10 s by default).
+Monte Carlo alone; ``--plan-time S``: the Monte Carlo's plan, 10 s by default;
+``--current-speed``, ``--differences``, ``--estimator-knows`` as above).
 One BLAS thread: the controller's matrices are small, and a second thread
 only contends with the plant on a 2-core machine.
 """
@@ -205,32 +214,71 @@ class KnownCurrent:
         return self.inner.control(t, x_hat, self.current, np.zeros(3))
 
 
-def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = False) -> None:
+DIFFERENCES = ("drag", "added_mass", "lift", "cb_height", "thrust_gain", "lag")
+"""The plant's differences from the model that ``--differences`` switches (Mismatch's fields)."""
+
+
+def mismatch_of(current_speed: float, differences: tuple[str, ...]) -> Mismatch:
+    """The Monte Carlo's spreads with only ``differences`` on (the others zero: the draws keep
+    their seeds, so run ``i`` meets the same current and the same factors of those on)."""
+    full = Mismatch(current_speed=current_speed)
+    spreads = {k: getattr(full, k) if k in differences else 0.0 for k in DIFFERENCES}
+    return Mismatch(current_speed=current_speed, **spreads)
+
+
+def estimator_for(model: Any, plant: Any, knows: tuple[str, ...]) -> Any:
+    """The closed loop's estimator, told ``knows`` of the plant: ``numbers`` (its drag, added
+    mass, lift, CB height and thrust gains: the filter's model is the plant's), ``lag`` (its
+    thrust time constant)."""
+    from uv_casadi.control import default_estimator
+    from uv_casadi.model.params import VehicleParams
+    from uv_casadi.model.vector import parameter_layout
+
+    emodel = model
+    if "numbers" in knows:
+        p = plant.params.to_vector().copy()
+        layout = parameter_layout(model.n_thrusters)
+        p[layout.entry("thrusters.gain").slice] = np.asarray(plant.thrust_gain, dtype=float)
+        emodel = build_model(VehicleParams.from_vector(p, like=plant.params), terms="full")
+    lag = plant.time_constant if "lag" in knows else None
+    return default_estimator(emodel, thrust_time_constant=lag)
+
+
+def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = False,
+                current_speed: float = 0.3, differences: tuple[str, ...] = DIFFERENCES,
+                knows: tuple[str, ...] = ()) -> None:  # fmt: skip
     tol = (0.05, 1.0) if sensors == "perfect" else (0.2, 3.0)
     rows = []
     wall0 = time.perf_counter()
+    mismatch = mismatch_of(current_speed, differences)
     for i in range(runs):
-        plant, drawn = draw_plant(model.params, i, Mismatch(current_speed=0.3), disturbance=CALM)
+        plant, drawn = draw_plant(model.params, i, mismatch, disturbance=CALM)
         current = np.asarray(drawn["current"], dtype=float)
         ref = Reference.track(plan, current_threshold=0.0 if oracle else 0.03)
         mpc: Any = NonlinearMPC(model, ref)
         if oracle:
             mpc = KnownCurrent(mpc, current)
-        res = closed_loop(mpc, plant, sensors=sensors, t_final=40.0, seed=i)
+        ekf = estimator_for(model, plant, knows) if knows else None
+        res = closed_loop(mpc, plant, sensors=sensors, t_final=40.0, seed=i, estimator=ekf)
         pos, att = res.hold_error(30.0, allowed_pose(TARGET, current))
         _, att_held = res.hold_error(30.0)
         speed = float(np.hypot(*current[:2]))
         deg, deg_held = math.degrees(att), math.degrees(att_held)
-        rows.append((i, speed, pos, deg, res.n_flagged, deg_held))
+        miss = float(np.hypot(*(res.estimate[-1, 12:14] - current[:2])))
+        rows.append((i, speed, pos, deg, res.n_flagged, deg_held, miss))
         print(f"  run {i:3d}: current {speed:.3f} m/s, hold {pos:.3f} m {deg:.2f} deg "
-              f"(from the held pose {deg_held:.2f} deg), flagged {res.n_flagged}",
-              flush=True)  # fmt: skip
+              f"(from the held pose {deg_held:.2f} deg), flagged {res.n_flagged}, "
+              f"estimated current off by {1e3 * miss:.1f} mm/s at the end", flush=True)  # fmt: skip
     arr = np.array(rows)
     ok = (arr[:, 2] <= tol[0]) & (arr[:, 3] <= tol[1])
     ok_pos = arr[:, 2] <= tol[0]
     ok_held = ok_pos & (arr[:, 5] <= tol[1])
     who = "the true current told to the controller" if oracle else "the estimator's current"
-    print(f"\nMonte Carlo, {runs} plants, sensors {sensors}, {who}, "
+    if knows:
+        who += f", the estimator told the plant's {' and '.join(knows)}"
+    diffs = ", ".join(differences) if differences else "none"
+    print(f"\nMonte Carlo, {runs} plants, sensors {sensors}, {who}, currents up to "
+          f"{current_speed:g} m/s, the plant's differences from the model: {diffs}, "
           f"{time.perf_counter() - wall0:.0f} s:")  # fmt: skip
     share = 100 * ok.mean()
     print(f"  success (<= {tol[0]} m and {tol[1]} deg from the allowed pose): {ok.sum()}/{runs} "
@@ -242,12 +290,22 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
         f"  worst position {arr[:, 2].max():.3f} m (run {int(arr[arr[:, 2].argmax(), 0])}), "
         f"worst attitude {arr[:, 3].max():.2f} deg (run {int(arr[arr[:, 3].argmax(), 0])})"
     )
+    if current_speed == 0:
+        print(f"  still water: the estimated current ends at a median "
+              f"{1e3 * np.median(arr[:, 6]):.1f} mm/s (largest {1e3 * arr[:, 6].max():.1f}), "
+              f"which the held heading turns into above max(30 mm/s, 3 sd)")  # fmt: skip
     for lo, hi in ((0.0, 0.03), (0.03, 0.1), (0.1, 0.3)):
         sel = (arr[:, 1] >= lo) & (arr[:, 1] < hi + 1e-12 * (hi == 0.3))
-        if sel.any():
+        if sel.any() and current_speed > 0:
+            # facing within tol[1] of the water needs the current's cross part known
+            # to its speed times tan(tol[1])
+            need = np.median(arr[sel, 1]) * math.tan(math.radians(tol[1]))
             print(
                 f"  current {lo:.2f}-{hi:.2f} m/s: {ok[sel].sum()}/{sel.sum()} succeed, "
-                f"median {np.median(arr[sel, 2]):.3f} m {np.median(arr[sel, 3]):.2f} deg"
+                f"median {np.median(arr[sel, 2]):.3f} m {np.median(arr[sel, 3]):.2f} deg; "
+                f"the estimated current ends a median {1e3 * np.median(arr[sel, 6]):.1f} mm/s "
+                f"off, where facing within {tol[1]:g} deg of the median current needs it "
+                f"within {1e3 * need:.1f} mm/s across"
             )
     print(f"  flagged steps in all: {int(arr[:, 4].sum())}")
 
@@ -265,10 +323,36 @@ def main() -> None:
     ap.add_argument("--speed-only", action="store_true", help="no Monte Carlo (as --runs 0)")
     ap.add_argument("--oracle", action="store_true",
                     help="Monte Carlo with the true current told to the controller")  # fmt: skip
+    ap.add_argument("--current-speed", type=float, default=0.3,
+                    help="the Monte Carlo's largest current (m/s; default 0.3; 0: still water, "
+                         "the issue's first case drawn at random)")  # fmt: skip
+    ap.add_argument("--differences", default="all",
+                    help="the plant's differences from the model that are on, comma-separated "
+                         f"of {', '.join(DIFFERENCES)}; 'all' (default) or 'none' (the "
+                         "current alone)")  # fmt: skip
+    ap.add_argument("--estimator-knows", default="",
+                    help="what the estimator is told of each plant, comma-separated: numbers "
+                         "(its drag, added mass, lift, CB height, gains), lag (its thrust "
+                         "time constant); default nothing")  # fmt: skip
     ap.add_argument("--plan-time", type=float, default=10.0,
                     help="length (s) of the Monte Carlo's plan to the target (default 10; "
                          "the speed rows always track the 20 s plan)")  # fmt: skip
     args = ap.parse_args()
+    if args.differences == "all":
+        differences: tuple[str, ...] = DIFFERENCES
+    elif args.differences == "none":
+        differences = ()
+    else:
+        differences = tuple(d.strip() for d in args.differences.split(","))
+        bad = [d for d in differences if d not in DIFFERENCES]
+        if bad:
+            ap.error(f"--differences: expected all, none or of {', '.join(DIFFERENCES)}, "
+                     f"got {', '.join(bad)}")  # fmt: skip
+    knows = tuple(k.strip() for k in args.estimator_knows.split(",") if k.strip())
+    if any(k not in ("numbers", "lag") for k in knows):
+        ap.error(f"--estimator-knows: expected numbers and/or lag, got {args.estimator_knows}")
+    if args.current_speed < 0:
+        ap.error(f"--current-speed: expected a speed >= 0 (m/s), got {args.current_speed}")
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()  # fmt: skip
     print(
@@ -323,7 +407,8 @@ def main() -> None:
     if runs:
         mc_plan = Planner(model, intervals=100, t_final=args.plan_time).solve(TARGET)
         print(f"\nMonte Carlo plan: {args.plan_time:g} s to the target, 100 intervals")
-        monte_carlo(model, mc_plan, runs, args.sensors, args.oracle)
+        monte_carlo(model, mc_plan, runs, args.sensors, args.oracle, args.current_speed,
+                    differences, knows)  # fmt: skip
 
 
 if __name__ == "__main__":
