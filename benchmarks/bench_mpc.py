@@ -254,7 +254,7 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
     for i in range(runs):
         plant, drawn = draw_plant(model.params, i, mismatch, disturbance=CALM)
         current = np.asarray(drawn["current"], dtype=float)
-        ref = Reference.track(plan, current_threshold=0.0 if oracle else 0.03)
+        ref = Reference.track(plan, current_threshold=0.0) if oracle else Reference.track(plan)
         mpc: Any = NonlinearMPC(model, ref)
         if oracle:
             mpc = KnownCurrent(mpc, current)

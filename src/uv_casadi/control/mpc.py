@@ -106,7 +106,8 @@ HEADING_ACCEPT_SIGMAS = 3.0
 this many of its standard deviations (and the reference's ``current_threshold``)."""
 HEADING_RELEASE_SIGMAS = 2.0
 """Having turned, the held heading turns back to the target's only once the estimate's
-horizontal speed falls below this many of its standard deviations (or the threshold)."""
+horizontal speed falls below this many of its standard deviations, or below the
+threshold times ``HEADING_RELEASE_SIGMAS / HEADING_ACCEPT_SIGMAS`` (two thirds of it)."""
 
 
 def _weights(name: str, value: Any, n: int) -> np.ndarray:
@@ -1210,7 +1211,8 @@ class NonlinearMPC:
         (``HEADING_ACCEPT_SIGMAS``, and the reference's
         ``current_threshold``), since below that it is indistinguishable from
         the model's own error, and turns back to the target's heading only
-        below two (``HEADING_RELEASE_SIGMAS``): at rest the estimate's
+        below two (``HEADING_RELEASE_SIGMAS``, and two thirds of the
+        threshold): at rest the estimate's
         spread grows, and a single threshold made the reference jump by up to
         180 deg and back as the speed crossed it.
         """
@@ -1224,7 +1226,10 @@ class NonlinearMPC:
             self._current = self._current + alpha * (c - self._current)
         c = self._current.copy()
         speed = float(np.hypot(c[0], c[1]))
-        strong = speed > getattr(self.reference, "current_threshold", 0.0)
+        threshold = getattr(self.reference, "current_threshold", 0.0)
+        if self._facing:  # the same hysteresis on the speed as on the spread
+            threshold *= HEADING_RELEASE_SIGMAS / HEADING_ACCEPT_SIGMAS
+        strong = speed > threshold
         if current_std is not None:
             sd = np.zeros(3)
             given = np.asarray(current_std, dtype=float).reshape(-1)[:3]

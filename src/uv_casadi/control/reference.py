@@ -35,8 +35,12 @@ __all__ = [
     "unwrap_near",
 ]
 
-DEFAULT_CURRENT_THRESHOLD = 0.03
-"""Horizontal current speed (m/s) above which a held heading faces into the current."""
+DEFAULT_CURRENT_THRESHOLD = 0.04
+"""Horizontal current speed (m/s) above which a held heading faces into the current.  In
+still water a transit leaves the estimator a spurious current (a median of 10 mm/s, up to
+36 mm/s on 100 random mismatched plants: ``bench_mpc.py --skip-speed --current-speed 0``);
+at 0.03 m/s (before) 9 of those 100 turned into it and missed the target's heading by
+10-23 deg, at 0.04 m/s none does."""
 
 DEFAULT_TURN_RATE = 1.0
 """Rate (rad/s) at which the held heading turns from the plan's last heading to the one

@@ -318,6 +318,7 @@ def test_the_filter_s_lagged_thrust_is_the_first_order_closed_form(
     for dt in (0.1, 0.05, 0.15):
         cut.predict(u, dt)
     exact = u * (1.0 - math.exp(-0.3 / tau))
+    assert one.thrust_actual_ is not None and cut.thrust_actual_ is not None
     np.testing.assert_allclose(one.thrust_actual_, exact, rtol=1e-12)
     np.testing.assert_allclose(cut.thrust_actual_, exact, rtol=1e-12)
     plain = started(full_model, SensorSuite.perfect())

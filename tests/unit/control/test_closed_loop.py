@@ -196,11 +196,40 @@ def test_the_held_heading_does_not_jump_back_to_the_target_at_rest(model: Vehicl
     plant, drawn = draw_plant(model.params, 64, lag_only, disturbance=CALM)
     current = np.asarray(drawn["current"], dtype=float)
     assert 0.04 < math.hypot(current[0], current[1]) < 0.05
-    result = closed_loop(NonlinearMPC(model, Reference.track(plan)), plant, sensors="perfect",
-                         t_final=40.0, period=0.1, seed=64)  # fmt: skip
+    # the threshold of the time (0.03 m/s) given: with the default 0.04 the turn comes later
+    ref = Reference.track(plan, current_threshold=0.03)
+    result = closed_loop(NonlinearMPC(model, ref), plant, sensors="perfect", t_final=40.0,
+                         period=0.1, seed=64)  # fmt: skip
     allowed = allowed_pose(TARGET, current)
     off = np.degrees(np.angle(np.exp(1j * (result.held_pose[:, 5] - allowed[5]))))
     assert np.abs(off[result.t >= 12.0]).max() < 5.0
     pos, att = result.hold_error(30.0, allowed)
     assert pos < 0.05
     assert math.degrees(att) < 5.0
+
+
+def test_a_transit_s_spurious_current_does_not_turn_the_hull_in_still_water(
+    model: VehicleModel,
+) -> None:
+    """Still water, a plant unlike the model (``draw_plant`` seed 7), the 10 s plan of the
+    Monte Carlo: the transit leaves the estimator a spurious current of about 0.031 m/s,
+    which the held heading turned into with the threshold at 0.03 m/s (22.9 deg off the
+    target's heading over 30-40 s); under DEFAULT_CURRENT_THRESHOLD (0.04) the target's
+    pose holds within the issue's 0.05 m and 1 deg."""
+    plan = Planner(model, intervals=100, t_final=10.0).solve(TARGET)
+    assert plan.success
+    plant, drawn = draw_plant(model.params, 7, Mismatch(), disturbance=CALM)
+    assert drawn["current"] == [0.0, 0.0, 0.0]
+    refs = {0.03: Reference.track(plan, current_threshold=0.03), None: Reference.track(plan)}
+    runs = {
+        threshold: closed_loop(NonlinearMPC(model, ref), plant, sensors="perfect",
+                               t_final=40.0, period=0.1, seed=7)
+        for threshold, ref in refs.items()
+    }  # fmt: skip
+    spurious = float(np.hypot(*runs[None].estimate[-1, 12:14]))
+    assert 0.025 < spurious < 0.04
+    _, att_old = runs[0.03].hold_error(30.0, TARGET)
+    assert math.degrees(att_old) > 10.0  # the turn into it
+    pos, att = runs[None].hold_error(30.0, TARGET)
+    assert pos < 0.05
+    assert math.degrees(att) < 1.0

@@ -9,6 +9,7 @@ import pytest
 
 from uv_casadi import build_model
 from uv_casadi.control import (
+    DEFAULT_CURRENT_THRESHOLD,
     MpcOptions,
     NonlinearMPC,
     Reference,
@@ -421,3 +422,24 @@ def test_the_held_heading_turns_into_a_current_at_3_sd_and_back_below_2(
     assert ctl.heading_current is None
     ctl.control(0.0, x, 0.8 * c, doubt)  # not facing after a reset: three sd again
     assert np.array_equal(faced(ctl), np.zeros(3))
+
+
+def test_the_held_heading_s_speed_threshold_has_the_same_hysteresis(
+    model: VehicleModel,
+) -> None:
+    """With no doubt about the current, the reference's ``current_threshold`` (default
+    DEFAULT_CURRENT_THRESHOLD, 0.04 m/s) decides: a held heading turns into a current above
+    it and back only below two thirds of it (HEADING_RELEASE_SIGMAS / HEADING_ACCEPT_SIGMAS),
+    so an estimate hovering about the threshold does not swing the reference back and forth."""
+    assert DEFAULT_CURRENT_THRESHOLD == 0.04
+    ctl = NonlinearMPC(model, Reference.hold([0.0, 0.0, 0.0, 0.0, 0.0, 0.3]), intervals=10,
+                       current_filter=0.0)  # fmt: skip
+    x, sure = np.zeros(12), np.zeros(3)
+    east = np.array([0.0, 1.0, 0.0])
+    steps = [(0.035, False), (0.041, True), (0.035, True), (0.027, True), (0.026, False),
+             (0.035, False), (0.041, True)]  # fmt: skip
+    for k, (speed, facing) in enumerate(steps):
+        ctl.control(0.1 * k, x, speed * east, sure)
+        current = ctl.heading_current
+        assert current is not None
+        assert bool(np.any(current != 0.0)) is facing, (k, speed)
