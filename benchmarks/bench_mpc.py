@@ -70,6 +70,7 @@ import numpy as np
 
 from uv_casadi import build_model
 from uv_casadi.control import (
+    DEFAULT_CURRENT_THRESHOLD,
     DEFAULT_WEIGHTS,
     Mismatch,
     NonlinearMPC,
@@ -293,7 +294,8 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
     if current_speed == 0:
         print(f"  still water: the estimated current ends at a median "
               f"{1e3 * np.median(arr[:, 6]):.1f} mm/s (largest {1e3 * arr[:, 6].max():.1f}), "
-              f"which the held heading turns into above max(30 mm/s, 3 sd)")  # fmt: skip
+              f"which the held heading turns into above "
+              f"max({1e3 * DEFAULT_CURRENT_THRESHOLD:g} mm/s, 3 sd)")  # fmt: skip
     for lo, hi in ((0.0, 0.03), (0.03, 0.1), (0.1, 0.3)):
         sel = (arr[:, 1] >= lo) & (arr[:, 1] < hi + 1e-12 * (hi == 0.3))
         if sel.any() and current_speed > 0:
