@@ -39,7 +39,8 @@ known, the ceiling an estimator could reach.  Where the misses come from:
 ``--differences drag,lag`` keeps only those of the plant's differences from the
 model (``none``: the current alone; the same seeds, so the same currents);
 ``--estimator-knows numbers,lag`` tells the estimator the plant's numbers
-(drag, added mass, lift, CB height, gains) and its thrust lag; ``--current-speed
+(drag, added mass, lift, CB height, gains) and its thrust lag;
+``--estimator-learns-lag`` has it estimate the lag as it goes; ``--current-speed
 0`` draws the plants in still water (the issue's first case, at random).  Per
 band of currents the script prints how far the estimated current ends from the
 true one, beside what facing within the tolerance of the water needs: the
@@ -50,7 +51,8 @@ fewer steps of the plain controller and 10 Monte Carlo runs; ``--runs N``;
 ``--periods 0.1,0.2``: this package's control periods (s), the default;
 ``--speed-only``: the speed table alone, no Monte Carlo; ``--skip-speed``: the
 Monte Carlo alone; ``--plan-time S``: the Monte Carlo's plan, 10 s by default;
-``--current-speed``, ``--differences``, ``--estimator-knows`` as above).
+``--current-speed``, ``--differences``, ``--estimator-knows``,
+``--estimator-learns-lag`` as above).
 One BLAS thread: the controller's matrices are small, and a second thread
 only contends with the plant on a 2-core machine.
 """
@@ -227,10 +229,11 @@ def mismatch_of(current_speed: float, differences: tuple[str, ...]) -> Mismatch:
     return Mismatch(current_speed=current_speed, **spreads)
 
 
-def estimator_for(model: Any, plant: Any, knows: tuple[str, ...]) -> Any:
+def estimator_for(model: Any, plant: Any, knows: tuple[str, ...], learns: bool = False) -> Any:
     """The closed loop's estimator, told ``knows`` of the plant: ``numbers`` (its drag, added
     mass, lift, CB height and thrust gains: the filter's model is the plant's), ``lag`` (its
-    thrust time constant)."""
+    thrust time constant); ``learns``: it estimates the thrust lag from the prior
+    ``DEFAULT_THRUST_LAG_PRIOR`` (0.05 s)."""
     from uv_casadi.control import default_estimator
     from uv_casadi.model.params import VehicleParams
     from uv_casadi.model.vector import parameter_layout
@@ -242,14 +245,15 @@ def estimator_for(model: Any, plant: Any, knows: tuple[str, ...]) -> Any:
         p[layout.entry("thrusters.gain").slice] = np.asarray(plant.thrust_gain, dtype=float)
         emodel = build_model(VehicleParams.from_vector(p, like=plant.params), terms="full")
     lag = plant.time_constant if "lag" in knows else None
-    return default_estimator(emodel, thrust_time_constant=lag)
+    return default_estimator(emodel, thrust_time_constant=lag, estimate_thrust_lag=learns)
 
 
 def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = False,
                 current_speed: float = 0.3, differences: tuple[str, ...] = DIFFERENCES,
-                knows: tuple[str, ...] = ()) -> None:  # fmt: skip
+                knows: tuple[str, ...] = (), learns: bool = False) -> None:  # fmt: skip
     tol = (0.05, 1.0) if sensors == "perfect" else (0.2, 3.0)
     rows = []
+    taus: list[float] = []
     wall0 = time.perf_counter()
     mismatch = mismatch_of(current_speed, differences)
     for i in range(runs):
@@ -259,8 +263,10 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
         mpc: Any = NonlinearMPC(model, ref)
         if oracle:
             mpc = KnownCurrent(mpc, current)
-        ekf = estimator_for(model, plant, knows) if knows else None
+        ekf = estimator_for(model, plant, knows, learns) if knows or learns else None
         res = closed_loop(mpc, plant, sensors=sensors, t_final=40.0, seed=i, estimator=ekf)
+        if learns:
+            taus.append(res.meta["estimator"]["thrust_time_constant_estimate"])
         pos, att = res.hold_error(30.0, allowed_pose(TARGET, current))
         _, att_held = res.hold_error(30.0)
         speed = float(np.hypot(*current[:2]))
@@ -277,6 +283,8 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
     who = "the true current told to the controller" if oracle else "the estimator's current"
     if knows:
         who += f", the estimator told the plant's {' and '.join(knows)}"
+    if learns:
+        who += ", the estimator learning the thrust lag"
     diffs = ", ".join(differences) if differences else "none"
     print(f"\nMonte Carlo, {runs} plants, sensors {sensors}, {who}, currents up to "
           f"{current_speed:g} m/s, the plant's differences from the model: {diffs}, "
@@ -309,6 +317,9 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
                 f"off, where facing within {tol[1]:g} deg of the median current needs it "
                 f"within {1e3 * need:.1f} mm/s across"
             )
+    if taus:
+        print(f"  the estimated thrust lag at the end: median {np.median(taus):.4f} s, "
+              f"{min(taus):.4f}-{max(taus):.4f} s")  # fmt: skip
     print(f"  flagged steps in all: {int(arr[:, 4].sum())}")
 
 
@@ -336,6 +347,9 @@ def main() -> None:
                     help="what the estimator is told of each plant, comma-separated: numbers "
                          "(its drag, added mass, lift, CB height, gains), lag (its thrust "
                          "time constant); default nothing")  # fmt: skip
+    ap.add_argument("--estimator-learns-lag", action="store_true",
+                    help="the estimator learns each plant's thrust lag as it goes "
+                         "(ExtendedKalmanFilter(estimate_thrust_lag=True))")  # fmt: skip
     ap.add_argument("--plan-time", type=float, default=10.0,
                     help="length (s) of the Monte Carlo's plan to the target (default 10; "
                          "the speed rows always track the 20 s plan)")  # fmt: skip
@@ -410,7 +424,7 @@ def main() -> None:
         mc_plan = Planner(model, intervals=100, t_final=args.plan_time).solve(TARGET)
         print(f"\nMonte Carlo plan: {args.plan_time:g} s to the target, 100 intervals")
         monte_carlo(model, mc_plan, runs, args.sensors, args.oracle, args.current_speed,
-                    differences, knows)  # fmt: skip
+                    differences, knows, args.estimator_learns_lag)  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -73,8 +73,10 @@ __all__ = [
     "DEFAULT_CURRENT_NOISE",
     "DEFAULT_INITIAL_STD",
     "DEFAULT_PROCESS_NOISE",
+    "DEFAULT_THRUST_LAG_PRIOR",
     "NOISE_FLOOR",
     "ExtendedKalmanFilter",
+    "make_lag_prediction",
     "make_model_error",
     "make_prediction",
 ]
@@ -98,6 +100,13 @@ NOISE_FLOOR = 1e-6
 perfect sensor is trusted to this, so the update stays well defined."""
 
 CURRENT_STATE_NAMES: tuple[str, ...] = ("current_north", "current_east", "current_down")
+
+DEFAULT_THRUST_LAG_PRIOR = 0.05
+"""Prior median (s) of the thrusters' time constant a filter estimating it starts from (when
+no ``thrust_time_constant`` is given): small thrusters spin up in tens of milliseconds."""
+
+LAG_ESTIMATE_STEP = 0.05
+"""Longest prediction step (s) of a filter estimating the thrusters' lag."""
 
 _PREDICTIONS: BoundedCache[ca.Function] = BoundedCache(8)
 _KERNELS: BoundedCache[FunctionKernel] = BoundedCache(8)
@@ -162,6 +171,59 @@ def make_prediction(
     )  # fmt: skip
     if fn.has_free():
         raise RuntimeError("internal error: ekf_predict has free symbols")
+    return fn
+
+
+def make_lag_prediction(model: VehicleModel, n_current: int = 2) -> ca.Function:
+    """The filter's prediction with the thrusters' lag estimated: two more blocks of states.
+
+    ``ekf_predict_lag(state, thrust, dt, numbers) -> (next_state, F)``: ``state``
+    is ``[12-vector; current (n_current); f_actual (n_thrusters); log T]``, the
+    thrust the thrusters deliver (N) and the log of their first-order time
+    constant (s).  Over the step the commanded ``thrust`` u is held and the
+    delivered one follows ``df/dt = (u - f) / T`` exactly: the model's RK4
+    step takes its mean over the step, ``u + (f - u) T / dt (1 - exp(-dt / T))``,
+    and the step ends at ``u + (f - u) exp(-dt / T)``; ``T`` and the current are
+    held.  ``F`` is the exact Jacobian, dense.
+    """
+    euler = model.with_kinematics("euler")
+    par = euler.parametric
+    nt = euler.n_thrusters
+    m = 12 + n_current
+    n = m + nt + 1
+    s = ca.SX.sym("state", n)
+    u = ca.SX.sym("thrust", nt)
+    dt = ca.SX.sym("dt")
+    numbers = par.derived.symbol
+    with_current = _numbers_with_current(euler, numbers, s[12:m])
+    actual, tau = s[m : m + nt], ca.exp(s[m + nt])
+    decay = ca.exp(-dt / tau)
+    mean = u + (actual - u) * (tau / dt * (1 - decay))
+
+    def rhs(x: Any) -> Any:
+        return par.dynamics_numbers(x, mean, with_current)
+
+    x = s[:12]
+    stages: list[Any] = []
+    for row in RK4.a:
+        xi = x
+        for aij, kj in zip(row, stages, strict=True):
+            if aij != 0.0:
+                xi = xi + dt * aij * kj
+        stages.append(rhs(xi))
+    incr = ca.SX.zeros(12)
+    for bi, ki in zip(RK4.b, stages, strict=True):
+        if bi != 0.0:
+            incr = incr + bi * ki
+    s_next = ca.vertcat(x + dt * incr, s[12:m], u + (actual - u) * decay, s[m + nt])
+    jac = ca.densify(ca.jacobian(s_next, s))
+    s_next, jac = ca.cse([s_next, jac])
+    fn = ca.Function(
+        "ekf_predict_lag", [s, u, dt, numbers], [s_next, jac],
+        ["state", "thrust", "dt", "numbers"], ["next_state", "F"],
+    )  # fmt: skip
+    if fn.has_free():
+        raise RuntimeError("internal error: ekf_predict_lag has free symbols")
     return fn
 
 
@@ -265,7 +327,18 @@ class ExtendedKalmanFilter:
         step, so the impulse over a period is exact.  Default ``None``: the
         commanded thrust at once, as the controller's model takes it.  A
         vehicle whose thrusters lag should not have the filter read the
-        lag's delay as water (docs/mpc.md).
+        lag's delay as water (docs/mpc.md).  With ``estimate_thrust_lag`` it is
+        the prior's median instead (default :data:`DEFAULT_THRUST_LAG_PRIOR`).
+    estimate_thrust_lag : bool, optional
+        Estimate the thrusters' time constant with the state: the filter's
+        state gains the delivered thrusts (N) and the log of the time
+        constant (:func:`make_lag_prediction`), a constant, from the prior
+        ``thrust_time_constant`` with ``thrust_lag_std`` (the standard
+        deviation of its log).  Prediction steps are then at most
+        :data:`LAG_ESTIMATE_STEP` long.  Default ``False``.
+    thrust_lag_std : float, optional
+        Prior standard deviation of the log of the time constant; default 1
+        (a factor of e either way).
     compiled : bool or None, optional
         Compile the prediction to C (``None``: unless ``UV_CASADI_NO_COMPILE``
         is set).
@@ -282,8 +355,12 @@ class ExtendedKalmanFilter:
         Per sensor: samples ``used``, ``rejected`` by the gate, and
         ``forced`` through it after ``max_rejections``.
     thrust_actual_ : numpy.ndarray or None, shape (n_thrusters,)
-        With ``thrust_time_constant``: the thrust the filter takes the
-        thrusters to deliver now (N), zero at :meth:`start`; else ``None``.
+        With ``thrust_time_constant`` or ``estimate_thrust_lag``: the thrust
+        the filter takes the thrusters to deliver now (N), zero at
+        :meth:`start`; else ``None``.
+    thrust_time_constant_ : float or None
+        The time constant (s) the filter predicts with: its estimate with
+        ``estimate_thrust_lag``, else ``thrust_time_constant``.
     """
 
     def __init__(
@@ -303,6 +380,8 @@ class ExtendedKalmanFilter:
         max_rejections: int = 10,
         max_step: float = 0.1,
         thrust_time_constant: float | None = None,
+        estimate_thrust_lag: bool = False,
+        thrust_lag_std: float = 1.0,
         compiled: bool | None = None,
     ) -> None:
         self.model = model
@@ -319,6 +398,8 @@ class ExtendedKalmanFilter:
         self.max_rejections = max_rejections
         self.max_step = max_step
         self.thrust_time_constant = thrust_time_constant
+        self.estimate_thrust_lag = estimate_thrust_lag
+        self.thrust_lag_std = thrust_lag_std
         self.compiled = compiled
 
     @property
@@ -404,10 +485,18 @@ class ExtendedKalmanFilter:
                 raise InputError("gate", f"must be a probability below 1 (or None), got {gate!r}")
         self.max_step_ = check_number("max_step", self.max_step, unit="s", positive=True)
         lag = self.thrust_time_constant
-        self._lag = None if lag is None else check_number(
+        lag = None if lag is None else check_number(
             "thrust_time_constant", lag, unit="s", positive=True
         )  # fmt: skip
-        self.thrust_actual_ = None if lag is None else np.zeros(self.model.n_thrusters)
+        if not isinstance(self.estimate_thrust_lag, bool):
+            raise InputError(
+                "estimate_thrust_lag", f"must be True or False, got {self.estimate_thrust_lag!r}"
+            )
+        learn = self.estimate_thrust_lag
+        lag_std = check_number("thrust_lag_std", self.thrust_lag_std, positive=True)
+        self._learn = learn
+        self._lag = None if learn else lag
+        self._actual = None if lag is None and not learn else np.zeros(self.model.n_thrusters)
         self.max_rejections_ = check_integer("max_rejections", self.max_rejections, minimum=1)
         time0 = check_number("time", time, unit="s")
 
@@ -439,6 +528,22 @@ class ExtendedKalmanFilter:
         self.state_ = np.concatenate([mean12, current0[:nc]])
         self.state_[3:6] = _wrap(self.state_[3:6])
         self.covariance_ = np.diag(std0**2)
+        self._m = n
+        if learn:  # the delivered thrusts (at rest at the start) and log T
+            nt = self.model.n_thrusters
+            tau0 = DEFAULT_THRUST_LAG_PRIOR if lag is None else lag
+            lag_fn = _PREDICTIONS.get((key, "lag"), lambda: make_lag_prediction(euler, nc))
+            self._predict = _KERNELS.get(
+                (key, "lag", self.compiled), lambda: FunctionKernel(lag_fn, self.compiled)
+            )
+            self.state_ = np.concatenate([self.state_, np.zeros(nt), [math.log(tau0)]])
+            cov = np.zeros((n + nt + 1, n + nt + 1))
+            cov[:n, :n] = self.covariance_
+            cov[n : n + nt, n : n + nt] = np.eye(nt) * NOISE_FLOOR**2
+            cov[-1, -1] = lag_std**2
+            self.covariance_ = cov
+            self._qc = np.concatenate([self._qc, np.zeros(nt + 1)])
+            n = n + nt + 1
         self.time_ = time0
         self.counts_ = {name: {"used": 0, "rejected": 0, "forced": 0} for name in suite.names}
         self._streak = dict.fromkeys(suite.names, 0)
@@ -469,15 +574,19 @@ class ExtendedKalmanFilter:
             raise InputError("dt", f"must be a non-negative finite time step (s), got {dt!r}")
         if dt == 0:
             return
-        lag = self._lag
-        longest = self.max_step_ if lag is None else min(self.max_step_, 0.5 * lag)
+        lag, learn, m = self._lag, self._learn, self._m
+        longest = self.max_step_
+        if lag is not None:
+            longest = min(longest, 0.5 * lag)
+        elif learn:
+            longest = min(longest, LAG_ESTIMATE_STEP)
         count = max(1, math.ceil(dt / longest - 1e-9))
         h = dt / count
         thrust = command = np.asarray(thrust, dtype=float)
         if lag is not None:
             decay = math.exp(-h / lag)
             share = lag / h * (1.0 - decay)  # mean of exp(-t / lag) over the step
-            actual = self.thrust_actual_
+            actual = self._actual
             assert actual is not None
         s, cov = self.state_, self.covariance_
         qc = self._qc
@@ -486,9 +595,12 @@ class ExtendedKalmanFilter:
             if lag is not None:  # the lagged thrust's mean over the step, then its end
                 thrust = command + (actual - command) * share
                 actual = command + (actual - command) * decay
+            elif learn and self._error is not None:  # the noise at the estimated mean thrust
+                tau = math.exp(s[-1])
+                thrust = command + (s[m:-1] - command) * (tau / h * (1.0 - math.exp(-h / tau)))
             if self._error is not None:
                 qc = self._noise_at(s, thrust)
-            s_next, jac = self._predict(s, thrust, h, self._numbers)
+            s_next, jac = self._predict(s, command if learn else thrust, h, self._numbers)
             fq = jac * qc
             diag.flat[:: diag.shape[0] + 1] = qc  # np.diag(qc), zeros off the diagonal
             cov = jac @ cov @ jac.T + 0.5 * h * (fq @ jac.T + diag)
@@ -498,13 +610,13 @@ class ExtendedKalmanFilter:
         self.covariance_ = 0.5 * (cov + cov.T)
         self.time_ += dt
         if lag is not None:
-            self.thrust_actual_ = actual
+            self._actual = actual
 
     def _noise_at(self, s: np.ndarray, thrust: np.ndarray) -> np.ndarray:
         """The continuous process noise at the estimate ``s`` under ``thrust``."""
         assert self._error is not None
         fn, e_h, e_t = self._error
-        hydro, part = fn(s, thrust, self._numbers)
+        hydro, part = fn(s[: self._m], thrust, self._numbers)
         scale = e_h * np.abs(np.asarray(hydro).ravel()) + e_t * np.abs(np.asarray(part).ravel())
         qc = self._qc.copy()
         qc[6:12] += scale**2 * self._error_span
@@ -672,7 +784,19 @@ class ExtendedKalmanFilter:
     @property
     def current_estimate(self) -> np.ndarray:
         """The estimated current (NED, m/s), shape (3,); unestimated components fixed."""
-        return np.concatenate([self.state_[12:], self.current_fixed_])
+        return np.concatenate([self.state_[12 : self._m], self.current_fixed_])
+
+    @property
+    def thrust_actual_(self) -> np.ndarray | None:
+        """The thrust (N) the filter takes the thrusters to deliver now, or ``None``."""
+        if self._learn:
+            return np.array(self.state_[self._m : -1])
+        return None if self._actual is None else self._actual.copy()
+
+    @property
+    def thrust_time_constant_(self) -> float | None:
+        """The thrusters' time constant (s) the filter predicts with, or ``None``."""
+        return math.exp(float(self.state_[-1])) if self._learn else self._lag
 
     @property
     def is_compiled(self) -> bool:

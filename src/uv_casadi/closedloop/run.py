@@ -131,7 +131,9 @@ def run_closed_loop(
 
     truth0 = plant.truth
     estimator.start(0.0, schedule.measurements(0, 0, truth0[None, :]), suite)
-    n_est = estimator.state_.size
+    # the 12-vector and the current (a filter's further states, e.g. an estimated thrust
+    # lag, are its own; their last values are in the meta)
+    n_est = 12 + estimator.n_current
     t = np.arange(n_periods + 1) * period
     truth = np.empty((n_periods + 1, 12))
     current = np.empty((n_periods + 1, 3))
@@ -141,7 +143,7 @@ def run_closed_loop(
     track_actual = not plant.model_.delivers_commanded_thrust
     actual = np.empty((n_periods, n_thr)) if track_actual else None
     truth[0], current[0] = truth0, plant.current_
-    estimate[0], covariance[0] = estimator.state_, estimator.covariance_
+    estimate[0], covariance[0] = estimator.state_[:n_est], estimator.covariance_[:n_est, :n_est]
     wall0 = time.perf_counter()
     for k in range(n_periods):
         tk = k * period
@@ -171,8 +173,8 @@ def run_closed_loop(
         estimator.predict_to(fk, float(t[k + 1]))
         truth[k + 1] = segment.euler_states[-1]
         current[k + 1] = segment.current[-1]
-        estimate[k + 1] = estimator.state_
-        covariance[k + 1] = estimator.covariance_
+        estimate[k + 1] = estimator.state_[:n_est]
+        covariance[k + 1] = estimator.covariance_[:n_est, :n_est]
     wall = time.perf_counter() - wall0
     counts = schedule.counts()
     for name, c in estimator.counts_.items():
@@ -203,6 +205,8 @@ def run_closed_loop(
             ),
             "model_error_time": float(estimator.model_error_time),
             "thrust_time_constant": getattr(estimator, "thrust_time_constant", None),
+            "estimate_thrust_lag": bool(getattr(estimator, "estimate_thrust_lag", False)),
+            "thrust_time_constant_estimate": getattr(estimator, "thrust_time_constant_", None),
             "gate": estimator.gate,
         },
         "wall_time_s": wall,

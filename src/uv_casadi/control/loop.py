@@ -270,7 +270,8 @@ def closed_loop(
     n_total = round(t_final / period) if period > 0 else 0
 
     def law(t: float, _estimate: np.ndarray) -> np.ndarray:
-        step = controller.control(t, ekf.estimate, ekf.current_estimate, ekf.std_[12:])
+        std = ekf.std_[12 : 12 + ekf.n_current]
+        step = controller.control(t, ekf.estimate, ekf.current_estimate, std)
         steps.append(step)
         held.append(_held(controller, ekf))
         if progress is not None:
@@ -298,6 +299,7 @@ def default_estimator(
     x0: Any = None,
     *,
     thrust_time_constant: float | None = None,
+    estimate_thrust_lag: bool = False,
     compiled: bool | None = None,
 ) -> ExtendedKalmanFilter:
     """:func:`closed_loop`'s estimator: an EKF on the controller's model, for a plant unlike it.
@@ -318,7 +320,11 @@ def default_estimator(
     thrust_time_constant : float or None, optional
         The thrusters' time constant (s) if known, as
         :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`; default ``None``
-        (the thrust at once, as the controller's model takes it).
+        (the thrust at once, as the controller's model takes it); with
+        ``estimate_thrust_lag`` the prior's median.
+    estimate_thrust_lag : bool, optional
+        Estimate the thrusters' time constant online (default ``False``), as
+        :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`.
     compiled : bool or None, optional
         As :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`.
 
@@ -333,7 +339,7 @@ def default_estimator(
         model, estimate0=start, initial_std=KNOWN_START_STD,
         process_noise=DEFAULT_PROCESS_NOISE, model_error=MISMATCH_MODEL_ERROR,
         model_error_time=MISMATCH_MODEL_ERROR_TIME, thrust_time_constant=thrust_time_constant,
-        compiled=compiled,
+        estimate_thrust_lag=estimate_thrust_lag, compiled=compiled,
     )  # fmt: skip
 
 

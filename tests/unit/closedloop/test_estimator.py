@@ -15,6 +15,7 @@ from uv_casadi.closedloop import (
     Measurement,
     Sensor,
     SensorSuite,
+    make_lag_prediction,
     make_model_error,
     make_prediction,
 )
@@ -194,6 +195,9 @@ def test_vertical_current_adds_a_state(full_model: VehicleModel) -> None:
         ({}, {"model_error": (0.2,)}, "model_error"),
         ({}, {"model_error": (0.2, -0.1)}, "model_error"),
         ({}, {"model_error": (0.2, 0.2), "model_error_time": 0.0}, "model_error_time"),
+        ({}, {"thrust_time_constant": -0.1}, "thrust_time_constant"),
+        ({}, {"estimate_thrust_lag": 1}, "estimate_thrust_lag"),
+        ({}, {"estimate_thrust_lag": True, "thrust_lag_std": 0.0}, "thrust_lag_std"),
     ],
 )
 def test_bad_arguments_are_named_at_start(
@@ -350,3 +354,62 @@ def test_the_lagged_filter_predicts_a_lagged_plant(full_model: VehicleModel) -> 
     miss = {lag: np.abs(ekf.estimate[6:12] - truth[6:12]).max() for lag, ekf in filters.items()}
     assert miss[None] > 1e-3  # the lag matters here
     assert miss[0.1] < 0.01 * miss[None]
+
+
+def test_lag_prediction_jacobian_is_exact(full_model: VehicleModel) -> None:
+    """``ekf_predict_lag``'s F against central differences, the delivered thrusts and log T
+    included; its current and log T are held."""
+    fn = make_lag_prediction(full_model, 2)
+    assert fn.name() == "ekf_predict_lag" and not fn.has_free()
+    numbers = full_model.with_kinematics("euler").numbers
+    s = np.concatenate([STATE, [0.1, -0.2], [1.0, 2.0, -1.0, 0.5], [math.log(0.08)]])
+    nxt, jac = fn(s, THRUST, 0.05, numbers)
+    np.testing.assert_array_equal(np.asarray(nxt).ravel()[[12, 13, 18]], s[[12, 13, 18]])
+    eps = 1e-6
+    cols = []
+    for i in range(s.size):
+        d = np.zeros(s.size)
+        d[i] = eps
+        hi = np.asarray(fn(s + d, THRUST, 0.05, numbers)[0]).ravel()
+        lo = np.asarray(fn(s - d, THRUST, 0.05, numbers)[0]).ravel()
+        cols.append((hi - lo) / (2 * eps))
+    np.testing.assert_allclose(np.asarray(jac), np.column_stack(cols), rtol=JACOBIAN_RTOL,
+                               atol=JACOBIAN_ATOL)  # fmt: skip
+
+
+def test_the_estimated_lag_predicts_as_the_known_one(full_model: VehicleModel) -> None:
+    """Two paths to one prediction: the filter estimating the lag, at its prior T, predicts
+    (no samples) what the filter told T predicts, the mean thrust per step symbolic in the
+    one and numeric in the other."""
+    known = started(full_model, SensorSuite.perfect(), thrust_time_constant=0.1)
+    learns = started(full_model, SensorSuite.perfect(), thrust_time_constant=0.1,
+                     estimate_thrust_lag=True)  # fmt: skip
+    assert learns.state_.size == 14 + 4 + 1 and learns.state_names == known.state_names
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        u = rng.uniform(-10.0, 10.0, 4)
+        known.predict(u, 0.1)
+        learns.predict(u, 0.1)
+    np.testing.assert_allclose(learns.estimate, known.estimate, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(learns.thrust_actual_, known.thrust_actual_, rtol=1e-9)  # type: ignore[arg-type]
+    assert learns.thrust_time_constant_ == pytest.approx(0.1, rel=1e-12)  # no sample, no change
+
+
+def test_the_filter_learns_the_thrusters_lag_from_the_samples(full_model: VehicleModel) -> None:
+    """A plant unlike the model only in its thrusters' 0.1 s lag, random thrust steps every
+    0.1 s for 10 s, perfect sensors: from the prior median 0.05 s (DEFAULT_THRUST_LAG_PRIOR,
+    log-std 1) the filter's time constant ends within 5 % of 0.1 s (0.0966 s: its steps of
+    0.05 s hold the thrust's exact mean, not its course within the step, which the exact
+    positions see; with the process noise 1e-4 it ends at 0.0986 s), and the run
+    records it."""
+    from uv_casadi.closedloop import DEFAULT_THRUST_LAG_PRIOR, Plant, run_closed_loop
+
+    assert DEFAULT_THRUST_LAG_PRIOR == 0.05
+    plant = Plant(full_model.params, time_constant=0.1, disturbance=(0.0,) * 6, dt=0.01)
+    ekf = ExtendedKalmanFilter(full_model, estimate_thrust_lag=True)
+    profile = np.random.default_rng(4).uniform(-8.0, 8.0, (100, 4))
+    res = run_closed_loop(plant, "perfect", ekf, profile, 10.0, period=0.1, seed=4)
+    tau = ekf.thrust_time_constant_
+    assert tau is not None and abs(tau - 0.1) < 0.005
+    assert res.estimate.shape[1] == 14  # the 12-vector and the current: the lag is the filter's
+    assert res.meta["estimator"]["thrust_time_constant_estimate"] == pytest.approx(tau)
