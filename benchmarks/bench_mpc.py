@@ -12,6 +12,9 @@ unlike the model (``draw_plant`` seed 1), perfect sensors:
   (``expand``, the same quadratic tracking objective and weights, |f| <= 40
   N, warm-started from the shifted previous solution), as a user would.
 
+A row ``rti, the lag learnt`` runs the real-time iteration with the estimator that
+learns the thrust lag (``estimate_thrust_lag``).
+
 Per step: the first step, the median and the 99th percentile of the
 controller's wall time, and the ratio of the plain controller's median to
 each; and the closed loop's speed against real time (simulated seconds per
@@ -190,12 +193,17 @@ def warm_up(model: Any, plan: Any, period: float) -> float:
 
 
 def time_package(
-    model: Any, plan: Any, method: str, t_final: float, period: float = 0.1
-) -> dict[str, float]:
+    model: Any, plan: Any, method: str, t_final: float, period: float = 0.1,
+    learns: bool = False,
+) -> dict[str, float]:  # fmt: skip
+    from uv_casadi.control import default_estimator
+
     mpc = NonlinearMPC(model, Reference.track(plan), method=method)
     plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
+    ekf = default_estimator(model, estimate_thrust_lag=True) if learns else None
     wall0, cpu0 = time.perf_counter(), time.process_time()
-    res = closed_loop(mpc, plant, sensors="perfect", t_final=t_final, seed=1, period=period)
+    res = closed_loop(mpc, plant, sensors="perfect", t_final=t_final, seed=1, period=period,
+                      estimator=ekf)  # fmt: skip
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     st = res.solve_time
     return {"first": st[0], "median": float(np.median(st[1:])),
@@ -393,6 +401,9 @@ def main() -> None:
             tag = "" if i == 0 else f" ({period:g} s)"
             for method in ("rti", "sqp"):
                 rows[method + tag] = time_package(model, plan, method, 40.0, period)
+            if i == 0:  # the estimator that learns the thrust lag: 19 states, 0.05 s steps
+                rows["rti, the lag learnt"] = time_package(model, plan, "rti", 40.0, period,
+                                                           learns=True)  # fmt: skip
         rows["plain Opti + IPOPT"] = time_plain(model, plan, steps)
         base = rows["plain Opti + IPOPT"]["median"]
         print(
