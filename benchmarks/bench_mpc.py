@@ -184,11 +184,17 @@ def time_plain(model: Any, plan: Any, steps: int) -> dict[str, float]:
 
 def warm_up(model: Any, plan: Any, period: float) -> float:
     """Wall time (s) of a 1 s closed loop: the process's first builds the plant's and the
-    estimator's kernels (their C generated, compiled or loaded from the disk cache)."""
-    mpc = NonlinearMPC(model, Reference.track(plan))
-    plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
+    estimator's kernels (their C generated, compiled or loaded from the disk cache); then
+    1 s more with the estimator that learns the thrust lag, whose kernel is its own."""
+    from uv_casadi.control import default_estimator
+
     wall0 = time.perf_counter()
-    closed_loop(mpc, plant, sensors="perfect", t_final=1.0, seed=1, period=period)
+    for learns in (False, True):
+        mpc = NonlinearMPC(model, Reference.track(plan))
+        plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
+        ekf = default_estimator(model, estimate_thrust_lag=True) if learns else None
+        closed_loop(mpc, plant, sensors="perfect", t_final=1.0, seed=1, period=period,
+                    estimator=ekf)  # fmt: skip
     return time.perf_counter() - wall0
 
 
@@ -394,8 +400,8 @@ def main() -> None:
         steps = 20 if args.quick else 60
         periods = [float(p) for p in args.periods.split(",")]
         setup = warm_up(model, plan, periods[0])
-        print(f"warm-up, the process's first closed loop (1 s simulated, its kernels built): "
-              f"{setup:.2f} s")  # fmt: skip
+        print(f"warm-up, the process's first closed loops (1 s simulated with each estimator, "
+              f"their kernels built): {setup:.2f} s")  # fmt: skip
         rows: dict[str, dict[str, float]] = {}
         for i, period in enumerate(periods):
             tag = "" if i == 0 else f" ({period:g} s)"
