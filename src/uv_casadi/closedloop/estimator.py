@@ -62,7 +62,7 @@ from scipy.special import chdtri
 from ..caching import BoundedCache
 from ..errors import InputError
 from ..model.vehicle import EULER_STATE_NAMES, VehicleModel
-from ..simulation.integrators import RK4, ButcherTableau
+from ..simulation.integrators import RK4, ButcherTableau, explicit_step
 from ..validation import check_instance, check_integer, check_number, check_state, check_vector
 from .kernel import FunctionKernel
 from .plant import DEFAULT_DISTURBANCE
@@ -151,18 +151,7 @@ def make_prediction(
 
     # the current is held over the step (its rows of the stages are zero), so
     # substituting s[12:] in the numbers for each stage is exact
-    stages: list[Any] = []
-    for row in tableau.a:
-        xi = s
-        for aij, kj in zip(row, stages, strict=True):
-            if aij != 0.0:
-                xi = xi + dt * aij * kj
-        stages.append(rhs(xi))
-    incr = ca.SX.zeros(n)
-    for bi, ki in zip(tableau.b, stages, strict=True):
-        if bi != 0.0:
-            incr = incr + bi * ki
-    s_next = s + dt * incr
+    s_next = explicit_step(rhs, s, dt, tableau)
     jac = ca.densify(ca.jacobian(s_next, s))
     s_next, jac = ca.cse([s_next, jac])
     fn = ca.Function(
@@ -203,19 +192,8 @@ def make_lag_prediction(model: VehicleModel, n_current: int = 2) -> ca.Function:
     def rhs(x: Any) -> Any:
         return par.dynamics_numbers(x, mean, with_current)
 
-    x = s[:12]
-    stages: list[Any] = []
-    for row in RK4.a:
-        xi = x
-        for aij, kj in zip(row, stages, strict=True):
-            if aij != 0.0:
-                xi = xi + dt * aij * kj
-        stages.append(rhs(xi))
-    incr = ca.SX.zeros(12)
-    for bi, ki in zip(RK4.b, stages, strict=True):
-        if bi != 0.0:
-            incr = incr + bi * ki
-    s_next = ca.vertcat(x + dt * incr, s[12:m], u + (actual - u) * decay, s[m + nt])
+    x_next = explicit_step(rhs, s[:12], dt, RK4)
+    s_next = ca.vertcat(x_next, s[12:m], u + (actual - u) * decay, s[m + nt])
     jac = ca.densify(ca.jacobian(s_next, s))
     s_next, jac = ca.cse([s_next, jac])
     fn = ca.Function(

@@ -40,7 +40,7 @@ from ..errors import CompilationError, CompilerWarning, InputError, NonFiniteSta
 from ..model.paramfile import load_params
 from ..model.params import VehicleParams
 from ..model.vehicle import VehicleModel, build_model
-from ..simulation.integrators import RK4, ButcherTableau
+from ..simulation.integrators import RK4, ButcherTableau, explicit_step
 from ..validation import check_instance, check_integer, check_number, check_state, check_vector
 from .current import OceanCurrent
 from .kernel import FunctionKernel, compile_disabled
@@ -77,18 +77,7 @@ def make_plant_step(model: VehicleModel, tableau: ButcherTableau = RK4) -> ca.Fu
     def rhs(state: Any) -> Any:
         return par.dynamics_numbers(state, inp[:n_thr], numbers) + kick
 
-    stages: list[Any] = []
-    for row in tableau.a:
-        xi = x
-        for aij, kj in zip(row, stages, strict=True):
-            if aij != 0.0:
-                xi = xi + dt * aij * kj
-        stages.append(rhs(xi))
-    incr = sum(
-        (bi * ki for bi, ki in zip(tableau.b, stages, strict=True) if bi != 0.0),
-        ca.SX.zeros(n_states),
-    )
-    x_next = par.project_state(x + dt * incr)
+    x_next = par.project_state(explicit_step(rhs, x, dt, tableau))
     x_next, y_next = ca.cse([x_next, par.to_euler_state(x_next)])
     step = ca.Function(
         f"plant_{tableau.name}_step", [x, inp, dt, numbers], [x_next, y_next],

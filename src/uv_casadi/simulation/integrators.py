@@ -32,6 +32,7 @@ __all__ = [
     "ButcherTableau",
     "Rollout",
     "RolloutResult",
+    "explicit_step",
     "make_rollout",
     "make_step",
     "step_variants",
@@ -92,6 +93,26 @@ RK4 = ButcherTableau(
 """The classic fourth-order Runge-Kutta scheme of eq. 22."""
 
 METHODS: dict[str, ButcherTableau] = {t.name: t for t in (EULER, MIDPOINT, RK4)}
+
+
+def explicit_step(rhs: Any, x: Any, dt: Any, tableau: ButcherTableau) -> Any:
+    """One explicit Runge-Kutta step of ``dx/dt = rhs(x)`` on SX: ``x + dt sum_i b_i k_i``.
+
+    The tableau's zero coefficients are skipped, so the expression is the one a step
+    written out by hand would give (the plant's and the estimator's steps share it).
+    """
+    stages: list[Any] = []
+    for row in tableau.a:
+        xi = x
+        for aij, kj in zip(row, stages, strict=True):
+            if aij != 0.0:
+                xi = xi + dt * aij * kj
+        stages.append(rhs(xi))
+    incr = ca.SX.zeros(x.numel())
+    for bi, ki in zip(tableau.b, stages, strict=True):
+        if bi != 0.0:
+            incr = incr + bi * ki
+    return x + dt * incr
 
 
 def _tableau(method: str | ButcherTableau) -> ButcherTableau:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -53,16 +54,21 @@ def test_prediction_jacobian_is_exact(full_model: VehicleModel, n_current: int) 
     numbers = full_model.with_kinematics("euler").numbers
     s = np.concatenate([STATE, [0.1, -0.2, 0.05][:n_current]])
     _, jac = fn(s, THRUST, 0.1, numbers)
+    np.testing.assert_allclose(np.asarray(jac), _central_jacobian(fn, s, 0.1, numbers),
+                               rtol=JACOBIAN_RTOL, atol=JACOBIAN_ATOL)  # fmt: skip
+
+
+def _central_jacobian(fn: ca.Function, s: np.ndarray, dt: float, numbers: Any) -> np.ndarray:
+    """d next_state / d state of a prediction Function by central differences (step 1e-6)."""
     eps = 1e-6
     cols = []
     for i in range(s.size):
         d = np.zeros(s.size)
         d[i] = eps
-        hi = np.asarray(fn(s + d, THRUST, 0.1, numbers)[0]).ravel()
-        lo = np.asarray(fn(s - d, THRUST, 0.1, numbers)[0]).ravel()
+        hi = np.asarray(fn(s + d, THRUST, dt, numbers)[0]).ravel()
+        lo = np.asarray(fn(s - d, THRUST, dt, numbers)[0]).ravel()
         cols.append((hi - lo) / (2 * eps))
-    np.testing.assert_allclose(np.asarray(jac), np.column_stack(cols), rtol=JACOBIAN_RTOL,
-                               atol=JACOBIAN_ATOL)  # fmt: skip
+    return np.column_stack(cols)
 
 
 def test_kernel_compiled_matches_interpreted_and_keeps_matrix_layout() -> None:
@@ -365,16 +371,8 @@ def test_lag_prediction_jacobian_is_exact(full_model: VehicleModel) -> None:
     s = np.concatenate([STATE, [0.1, -0.2], [1.0, 2.0, -1.0, 0.5], [math.log(0.08)]])
     nxt, jac = fn(s, THRUST, 0.05, numbers)
     np.testing.assert_array_equal(np.asarray(nxt).ravel()[[12, 13, 18]], s[[12, 13, 18]])
-    eps = 1e-6
-    cols = []
-    for i in range(s.size):
-        d = np.zeros(s.size)
-        d[i] = eps
-        hi = np.asarray(fn(s + d, THRUST, 0.05, numbers)[0]).ravel()
-        lo = np.asarray(fn(s - d, THRUST, 0.05, numbers)[0]).ravel()
-        cols.append((hi - lo) / (2 * eps))
-    np.testing.assert_allclose(np.asarray(jac), np.column_stack(cols), rtol=JACOBIAN_RTOL,
-                               atol=JACOBIAN_ATOL)  # fmt: skip
+    np.testing.assert_allclose(np.asarray(jac), _central_jacobian(fn, s, 0.05, numbers),
+                               rtol=JACOBIAN_RTOL, atol=JACOBIAN_ATOL)  # fmt: skip
 
 
 def test_the_estimated_lag_predicts_as_the_known_one(full_model: VehicleModel) -> None:
