@@ -112,6 +112,9 @@ def add_flags(cmd: Any) -> None:
     cmd.value("--thrust-offset", help="the plant's thruster offsets o1,o2,o3,o4 (N)")
     cmd.value("--thrust-lag", type=float, help="the plant's thrust time constant (s)")
     cmd.value("--sensors", default="default", help="default, perfect or a sensors TOML file")
+    cmd.switch("--estimate-lag",
+               help="the estimator learns the thrusters' time constant as it goes (from a "
+                    "prior of 0.05 s); default: it takes the thrust at once")  # fmt: skip
     cmd.value("--seed", type=int, default=0, help="seeds the plant and the sensors (default 0)")
     cmd.value("--out", help="write the run's CSV (and a .json sidecar)")
     cmd.value("--plot", help="write the figure: .png, .pdf or .svg (and a .json sidecar)")
@@ -167,7 +170,14 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         When no plan to the target is found (exit 3, nothing written).
     """
     from ..closedloop import Plant
-    from ..control import MpcOptions, NonlinearMPC, Reference, TrackingLQR, closed_loop
+    from ..control import (
+        MpcOptions,
+        NonlinearMPC,
+        Reference,
+        TrackingLQR,
+        closed_loop,
+        default_estimator,
+    )
     from ..model.paramfile import load_params
     from ..ocp import Planner
 
@@ -247,9 +257,10 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         controller = TrackingLQR(model, reference, period=args.period, options=options)
     else:
         controller = NonlinearMPC(model, reference, options)
+    estimator = default_estimator(model, estimate_thrust_lag=True) if args.estimate_lag else None
     result = closed_loop(
-        controller, plant, sensors=args.sensors, t_final=args.t_final, period=args.period,
-        seed=args.seed, progress=_progress(args.quiet),
+        controller, plant, sensors=args.sensors, estimator=estimator, t_final=args.t_final,
+        period=args.period, seed=args.seed, progress=_progress(args.quiet),
     )  # fmt: skip
     hold_from = max(args.t_final - 10.0, 0.0) if args.hold_from is None else args.hold_from
     pos, att = result.hold_error(hold_from)
@@ -261,6 +272,8 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         "solve_time_median_s": stats["median"], "solve_time_p99_s": stats["p99"],
         "solve_time_max_s": stats["max"], "feedback_time_median_s": stats["feedback_median"],
         "flagged_steps": result.n_flagged, "steps": len(result.status),
+        "estimated_thrust_time_constant_s": result.meta["estimator"].get(
+            "thrust_time_constant_estimate") if args.estimate_lag else None,
         "max_abs_thrust_n": float(np.abs(result.thrust).max()),
         "plan_cost": plan_cost, "plan_file": args.plan_file,
     }  # fmt: skip

@@ -70,6 +70,19 @@ def test_mpc_tracks_a_plan_file_written_by_plan(
     assert_bad_input(run(capsys, "mpc", *SHORT, "--plan-file", str(plan_csv)), "--target")
 
 
+@pytest.mark.slow
+def test_mpc_estimate_lag_learns_the_plant_s_thrust_lag(capsys: pytest.CaptureFixture[str]) -> None:
+    """``--estimate-lag``: the estimator learns the plant's ``--thrust-lag`` 0.1 s from the
+    prior 0.05 s over the short run, and ``--json`` reports it; without it, ``None``."""
+    ran = run(capsys, "mpc", *SHORT, "--thrust-lag", "0.1", "--estimate-lag", "--json")
+    assert ran.code == 0, ran.err
+    report = ran.json()
+    assert abs(report["estimated_thrust_time_constant_s"] - 0.1) < 0.02
+    assert report["hold_position_error_m"] < 0.1
+    plain = run(capsys, "mpc", *SHORT, "--json")
+    assert plain.code == 0 and plain.json()["estimated_thrust_time_constant_s"] is None
+
+
 @pytest.mark.parametrize(
     ("argv", "flag"),
     [
