@@ -480,10 +480,13 @@ class ExtendedKalmanFilter:
 
         euler = self.model.with_kinematics("euler")
         key = (euler.structure, nc)
-        fn = _PREDICTIONS.get(key, lambda: make_prediction(euler, nc))
-        self._predict = _KERNELS.get(
-            (key, self.compiled), lambda: FunctionKernel(fn, self.compiled)
-        )
+        if learn:  # the prediction with the delivered thrusts and log T as states
+            fn = _PREDICTIONS.get((key, "lag"), lambda: make_lag_prediction(euler, nc))
+            kernel_key: tuple[Any, ...] = (key, "lag", self.compiled)
+        else:
+            fn = _PREDICTIONS.get(key, lambda: make_prediction(euler, nc))
+            kernel_key = (key, self.compiled)
+        self._predict = _KERNELS.get(kernel_key, lambda: FunctionKernel(fn, self.compiled))
         self._numbers = np.array(euler.numbers, dtype=float)
         self._qc = np.concatenate([np.zeros(6), noise**2, np.full(nc, qc**2)])
         self._error: tuple[Any, float, float] | None = None
@@ -510,10 +513,6 @@ class ExtendedKalmanFilter:
         if learn:  # the delivered thrusts (at rest at the start) and log T
             nt = self.model.n_thrusters
             tau0 = DEFAULT_THRUST_LAG_PRIOR if lag is None else lag
-            lag_fn = _PREDICTIONS.get((key, "lag"), lambda: make_lag_prediction(euler, nc))
-            self._predict = _KERNELS.get(
-                (key, "lag", self.compiled), lambda: FunctionKernel(lag_fn, self.compiled)
-            )
             self.state_ = np.concatenate([self.state_, np.zeros(nt), [math.log(tau0)]])
             cov = np.zeros((n + nt + 1, n + nt + 1))
             cov[:n, :n] = self.covariance_

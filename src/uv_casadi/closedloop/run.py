@@ -204,9 +204,9 @@ def run_closed_loop(
                 else np.asarray(estimator.model_error, dtype=float).tolist()
             ),
             "model_error_time": float(estimator.model_error_time),
-            "thrust_time_constant": getattr(estimator, "thrust_time_constant", None),
-            "estimate_thrust_lag": bool(getattr(estimator, "estimate_thrust_lag", False)),
-            "thrust_time_constant_estimate": getattr(estimator, "thrust_time_constant_", None),
+            "thrust_time_constant": estimator.thrust_time_constant,
+            "estimate_thrust_lag": estimator.estimate_thrust_lag,
+            "thrust_time_constant_estimate": estimator.thrust_time_constant_,
             "gate": estimator.gate,
         },
         "wall_time_s": wall,

@@ -99,7 +99,8 @@ def explicit_step(rhs: Any, x: Any, dt: Any, tableau: ButcherTableau) -> Any:
     """One explicit Runge-Kutta step of ``dx/dt = rhs(x)`` on SX: ``x + dt sum_i b_i k_i``.
 
     The tableau's zero coefficients are skipped, so the expression is the one a step
-    written out by hand would give (the plant's and the estimator's steps share it).
+    written out by hand would give (the integrator's, the plant's and the estimator's
+    steps share it).
     """
     stages: list[Any] = []
     for row in tableau.a:
@@ -136,18 +137,7 @@ def _build_step(
     f = ca.SX.sym("thrust", n_thr)
     dt = ca.SX.sym("dt")
     args = [] if extra is None else [extra]
-    stages: list[ca.SX] = []
-    for row in tab.a:
-        xi = x
-        for aij, kj in zip(row, stages, strict=True):
-            if aij != 0.0:
-                xi = xi + dt * aij * kj
-        stages.append(rhs(xi, f, *args))
-    incr = ca.SX.zeros(n_states)
-    for bi, ki in zip(tab.b, stages, strict=True):
-        if bi != 0.0:
-            incr = incr + bi * ki
-    x_next = project(x + dt * incr)
+    x_next = project(explicit_step(lambda xi: rhs(xi, f, *args), x, dt, tab))
     # common-subexpression elimination: the stages share sines and cosines
     x_next, y_next = ca.cse([x_next, to_euler(x_next)])
     ins = [x, f, dt, *args]
