@@ -82,6 +82,7 @@ from uv_casadi.control import (
     Reference,
     allowed_pose,
     closed_loop,
+    default_estimator,
     draw_plant,
 )
 from uv_casadi.ocp import Planner
@@ -186,8 +187,6 @@ def warm_up(model: Any, plan: Any, period: float) -> float:
     """Wall time (s) of a 1 s closed loop: the process's first builds the plant's and the
     estimator's kernels (their C generated, compiled or loaded from the disk cache); then
     1 s more with the estimator that learns the thrust lag, whose kernel is its own."""
-    from uv_casadi.control import default_estimator
-
     wall0 = time.perf_counter()
     for learns in (False, True):
         mpc = NonlinearMPC(model, Reference.track(plan))
@@ -202,8 +201,6 @@ def time_package(
     model: Any, plan: Any, method: str, t_final: float, period: float = 0.1,
     learns: bool = False,
 ) -> dict[str, float]:  # fmt: skip
-    from uv_casadi.control import default_estimator
-
     mpc = NonlinearMPC(model, Reference.track(plan), method=method)
     plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
     ekf = default_estimator(model, estimate_thrust_lag=True) if learns else None
@@ -248,7 +245,6 @@ def estimator_for(model: Any, plant: Any, knows: tuple[str, ...], learns: bool =
     mass, lift, CB height and thrust gains: the filter's model is the plant's), ``lag`` (its
     thrust time constant); ``learns``: it estimates the thrust lag from the prior
     ``DEFAULT_THRUST_LAG_PRIOR`` (0.05 s)."""
-    from uv_casadi.control import default_estimator
     from uv_casadi.model.params import VehicleParams
     from uv_casadi.model.vector import parameter_layout
 
