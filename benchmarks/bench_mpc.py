@@ -13,7 +13,8 @@ unlike the model (``draw_plant`` seed 1), perfect sensors:
   N, warm-started from the shifted previous solution), as a user would.
 
 A row ``rti, the lag learnt`` runs the real-time iteration with the estimator that
-learns the thrust lag (``estimate_thrust_lag``).
+learns the thrust lag (``estimate_thrust_lag``), a row ``rti, numbers and lag learnt``
+with the one that learns the plant's numbers too (``estimate_params=mismatch_params()``).
 
 Per step: the first step, the median and the 99th percentile of the
 controller's wall time, and the ratio of the plain controller's median to
@@ -43,7 +44,9 @@ known, the ceiling an estimator could reach.  Where the misses come from:
 model (``none``: the current alone; the same seeds, so the same currents);
 ``--estimator-knows numbers,lag`` tells the estimator the plant's numbers
 (drag, added mass, lift, CB height, gains) and its thrust lag;
-``--estimator-learns-lag`` has it estimate the lag as it goes; ``--current-speed
+``--estimator-learns numbers,lag`` has it estimate the plant's numbers (as factors,
+:func:`uv_casadi.control.mismatch_params`; the controller takes them too) and/or its
+lag as it goes (``--estimator-learns-lag``: the lag alone); ``--current-speed
 0`` draws the plants in still water (the issue's first case, at random).  Per
 band of currents the script prints how far the estimated current ends from the
 true one, beside what facing within the tolerance of the water needs: the
@@ -55,7 +58,7 @@ fewer steps of the plain controller and 10 Monte Carlo runs; ``--runs N``;
 ``--speed-only``: the speed table alone, no Monte Carlo; ``--skip-speed``: the
 Monte Carlo alone; ``--plan-time S``: the Monte Carlo's plan, 10 s by default;
 ``--current-speed``, ``--differences``, ``--estimator-knows``,
-``--estimator-learns-lag`` as above).
+``--estimator-learns`` as above).
 One BLAS thread: the controller's matrices are small, and a second thread
 only contends with the plant on a 2-core machine.
 """
@@ -84,6 +87,7 @@ from uv_casadi.control import (
     closed_loop,
     default_estimator,
     draw_plant,
+    mismatch_params,
 )
 from uv_casadi.ocp import Planner
 
@@ -186,12 +190,13 @@ def time_plain(model: Any, plan: Any, steps: int) -> dict[str, float]:
 def warm_up(model: Any, plan: Any, period: float) -> float:
     """Wall time (s) of a 1 s closed loop: the process's first builds the plant's and the
     estimator's kernels (their C generated, compiled or loaded from the disk cache); then
-    1 s more with the estimator that learns the thrust lag, whose kernel is its own."""
+    1 s more with each estimator that learns (the lag; the numbers and the lag), whose
+    kernels are their own."""
     wall0 = time.perf_counter()
-    for learns in (False, True):
+    for learns in ((), ("lag",), ("numbers", "lag")):
         mpc = NonlinearMPC(model, Reference.track(plan))
         plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
-        ekf = default_estimator(model, estimate_thrust_lag=True) if learns else None
+        ekf = learning_estimator(model, learns)
         closed_loop(mpc, plant, sensors="perfect", t_final=1.0, seed=1, period=period,
                     estimator=ekf)  # fmt: skip
     return time.perf_counter() - wall0
@@ -199,11 +204,11 @@ def warm_up(model: Any, plan: Any, period: float) -> float:
 
 def time_package(
     model: Any, plan: Any, method: str, t_final: float, period: float = 0.1,
-    learns: bool = False,
+    learns: tuple[str, ...] = (),
 ) -> dict[str, float]:  # fmt: skip
     mpc = NonlinearMPC(model, Reference.track(plan), method=method)
     plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
-    ekf = default_estimator(model, estimate_thrust_lag=True) if learns else None
+    ekf = learning_estimator(model, learns)
     wall0, cpu0 = time.perf_counter(), time.process_time()
     res = closed_loop(mpc, plant, sensors="perfect", t_final=t_final, seed=1, period=period,
                       estimator=ekf)  # fmt: skip
@@ -240,11 +245,34 @@ def mismatch_of(current_speed: float, differences: tuple[str, ...]) -> Mismatch:
     return Mismatch(current_speed=current_speed, **spreads)
 
 
-def estimator_for(model: Any, plant: Any, knows: tuple[str, ...], learns: bool = False) -> Any:
+LEARNT = (
+    ("drag", "hydrodynamics.cd_axial"),
+    ("added_mass", "hydrodynamics.added_mass"),
+    ("lift", "hydrodynamics.cl_body"),
+    ("cb_height", "hydrostatics.r_b[2]"),
+)
+"""Of the factors the estimator learns (``--estimator-learns numbers``), those printed against
+the drawn ones: (draw_plant's key, the parameter's name)."""
+
+
+def learning_estimator(model: Any, learns: tuple[str, ...], lag: float | None = None) -> Any:
+    """The default estimator learning ``learns`` (of ``numbers``, ``lag``), or ``None`` (the
+    closed loop's own default) when it learns nothing and is told no lag."""
+    if not learns and lag is None:
+        return None
+    return default_estimator(
+        model, thrust_time_constant=lag, estimate_thrust_lag="lag" in learns,
+        estimate_params=mismatch_params(model.n_thrusters) if "numbers" in learns else None,
+    )  # fmt: skip
+
+
+def estimator_for(
+    model: Any, plant: Any, knows: tuple[str, ...], learns: tuple[str, ...] = ()
+) -> Any:
     """The closed loop's estimator, told ``knows`` of the plant: ``numbers`` (its drag, added
     mass, lift, CB height and thrust gains: the filter's model is the plant's), ``lag`` (its
-    thrust time constant); ``learns``: it estimates the thrust lag from the prior
-    ``DEFAULT_THRUST_LAG_PRIOR`` (0.05 s)."""
+    thrust time constant); ``learns``: it estimates the thrust lag (``lag``, from the prior
+    ``DEFAULT_THRUST_LAG_PRIOR``, 0.05 s) and/or the numbers (``numbers``)."""
     from uv_casadi.model.params import VehicleParams
     from uv_casadi.model.vector import parameter_layout
 
@@ -255,15 +283,16 @@ def estimator_for(model: Any, plant: Any, knows: tuple[str, ...], learns: bool =
         p[layout.entry("thrusters.gain").slice] = np.asarray(plant.thrust_gain, dtype=float)
         emodel = build_model(VehicleParams.from_vector(p, like=plant.params), terms="full")
     lag = plant.time_constant if "lag" in knows else None
-    return default_estimator(emodel, thrust_time_constant=lag, estimate_thrust_lag=learns)
+    return learning_estimator(emodel, learns, lag)
 
 
 def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = False,
                 current_speed: float = 0.3, differences: tuple[str, ...] = DIFFERENCES,
-                knows: tuple[str, ...] = (), learns: bool = False) -> None:  # fmt: skip
+                knows: tuple[str, ...] = (), learns: tuple[str, ...] = ()) -> None:  # fmt: skip
     tol = (0.05, 1.0) if sensors == "perfect" else (0.2, 3.0)
     rows = []
     taus: list[float] = []
+    factor_errors: list[list[float]] = []
     wall0 = time.perf_counter()
     mismatch = mismatch_of(current_speed, differences)
     for i in range(runs):
@@ -275,8 +304,11 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
             mpc = KnownCurrent(mpc, current)
         ekf = estimator_for(model, plant, knows, learns) if knows or learns else None
         res = closed_loop(mpc, plant, sensors=sensors, t_final=40.0, seed=i, estimator=ekf)
-        if learns:
+        if "lag" in learns:
             taus.append(res.meta["estimator"]["thrust_time_constant_estimate"])
+        if "numbers" in learns:
+            got = res.meta["estimator"]["param_factors_estimate"]
+            factor_errors.append([got[name] - drawn[key] for key, name in LEARNT])
         pos, att = res.hold_error(30.0, allowed_pose(TARGET, current))
         _, att_held = res.hold_error(30.0)
         speed = float(np.hypot(*current[:2]))
@@ -294,7 +326,7 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
     if knows:
         who += f", the estimator told the plant's {' and '.join(knows)}"
     if learns:
-        who += ", the estimator learning the thrust lag"
+        who += f", the estimator learning the plant's {' and '.join(learns)}"
     diffs = ", ".join(differences) if differences else "none"
     print(f"\nMonte Carlo, {runs} plants, sensors {sensors}, {who}, currents up to "
           f"{current_speed:g} m/s, the plant's differences from the model: {diffs}, "
@@ -327,6 +359,11 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
                 f"off, where facing within {tol[1]:g} deg of the median current needs it "
                 f"within {1e3 * need:.1f} mm/s across"
             )
+    if factor_errors:
+        err = np.abs(np.array(factor_errors))
+        print("  the learnt factors at the end, off the plant's (median, largest): " + ", ".join(
+            f"{key} {np.median(err[:, j]):.3f}, {err[:, j].max():.3f}"
+            for j, (key, _) in enumerate(LEARNT)))  # fmt: skip
     if taus:
         print(f"  the estimated thrust lag at the end: median {np.median(taus):.4f} s, "
               f"{min(taus):.4f}-{max(taus):.4f} s")  # fmt: skip
@@ -357,9 +394,13 @@ def main() -> None:
                     help="what the estimator is told of each plant, comma-separated: numbers "
                          "(its drag, added mass, lift, CB height, gains), lag (its thrust "
                          "time constant); default nothing")  # fmt: skip
+    ap.add_argument("--estimator-learns", default="",
+                    help="what the estimator learns of each plant as it goes, comma-separated: "
+                         "numbers (factors on its drag, added mass, lift, CB height and gains, "
+                         "mismatch_params(); the controller takes them too), lag (its thrust "
+                         "time constant); default nothing")  # fmt: skip
     ap.add_argument("--estimator-learns-lag", action="store_true",
-                    help="the estimator learns each plant's thrust lag as it goes "
-                         "(ExtendedKalmanFilter(estimate_thrust_lag=True))")  # fmt: skip
+                    help="as --estimator-learns lag")  # fmt: skip
     ap.add_argument("--plan-time", type=float, default=10.0,
                     help="length (s) of the Monte Carlo's plan to the target (default 10; "
                          "the speed rows always track the 20 s plan)")  # fmt: skip
@@ -377,6 +418,11 @@ def main() -> None:
     knows = tuple(k.strip() for k in args.estimator_knows.split(",") if k.strip())
     if any(k not in ("numbers", "lag") for k in knows):
         ap.error(f"--estimator-knows: expected numbers and/or lag, got {args.estimator_knows}")
+    learns = tuple(k.strip() for k in args.estimator_learns.split(",") if k.strip())
+    if any(k not in ("numbers", "lag") for k in learns):
+        ap.error(f"--estimator-learns: expected numbers and/or lag, got {args.estimator_learns}")
+    if args.estimator_learns_lag and "lag" not in learns:
+        learns += ("lag",)
     if args.current_speed < 0:
         ap.error(f"--current-speed: expected a speed >= 0 (m/s), got {args.current_speed}")
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
@@ -403,9 +449,11 @@ def main() -> None:
             tag = "" if i == 0 else f" ({period:g} s)"
             for method in ("rti", "sqp"):
                 rows[method + tag] = time_package(model, plan, method, 40.0, period)
-            if i == 0:  # the estimator that learns the thrust lag: 19 states, 0.05 s steps
+            if i == 0:  # the estimators that learn: 19 and 29 states, 0.05 s steps
                 rows["rti, the lag learnt"] = time_package(model, plan, "rti", 40.0, period,
-                                                           learns=True)  # fmt: skip
+                                                           learns=("lag",))  # fmt: skip
+                rows["rti, numbers and lag learnt"] = time_package(
+                    model, plan, "rti", 40.0, period, learns=("numbers", "lag"))  # fmt: skip
         rows["plain Opti + IPOPT"] = time_plain(model, plan, steps)
         base = rows["plain Opti + IPOPT"]["median"]
         print(
@@ -437,7 +485,7 @@ def main() -> None:
         mc_plan = Planner(model, intervals=100, t_final=args.plan_time).solve(TARGET)
         print(f"\nMonte Carlo plan: {args.plan_time:g} s to the target, 100 intervals")
         monte_carlo(model, mc_plan, runs, args.sensors, args.oracle, args.current_speed,
-                    differences, knows, args.estimator_learns_lag)  # fmt: skip
+                    differences, knows, learns)  # fmt: skip
 
 
 if __name__ == "__main__":

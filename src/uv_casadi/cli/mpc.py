@@ -115,6 +115,10 @@ def add_flags(cmd: Any) -> None:
     cmd.switch("--estimate-lag",
                help="the estimator learns the thrusters' time constant as it goes (from a "
                     "prior of 0.05 s); default: it takes the thrust at once")  # fmt: skip
+    cmd.switch("--estimate-numbers",
+               help="the estimator learns the plant's drag, added mass, lift, CB height and "
+                    "thruster gains as it goes (factors on the controller's, "
+                    "mismatch_params()), and the controller takes them too")  # fmt: skip
     cmd.value("--seed", type=int, default=0, help="seeds the plant and the sensors (default 0)")
     cmd.value("--out", help="write the run's CSV (and a .json sidecar)")
     cmd.value("--plot", help="write the figure: .png, .pdf or .svg (and a .json sidecar)")
@@ -177,6 +181,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         TrackingLQR,
         closed_loop,
         default_estimator,
+        mismatch_params,
     )
     from ..model.paramfile import load_params
     from ..ocp import Planner
@@ -257,7 +262,12 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         controller = TrackingLQR(model, reference, period=args.period, options=options)
     else:
         controller = NonlinearMPC(model, reference, options)
-    estimator = default_estimator(model, estimate_thrust_lag=True) if args.estimate_lag else None
+    estimator = None
+    if args.estimate_lag or args.estimate_numbers:
+        estimator = default_estimator(
+            model, estimate_thrust_lag=bool(args.estimate_lag),
+            estimate_params=mismatch_params(model.n_thrusters) if args.estimate_numbers else None,
+        )  # fmt: skip
     result = closed_loop(
         controller, plant, sensors=args.sensors, estimator=estimator, t_final=args.t_final,
         period=args.period, seed=args.seed, progress=_progress(args.quiet),
@@ -274,6 +284,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         "flagged_steps": result.n_flagged, "steps": len(result.status),
         "estimated_thrust_time_constant_s": result.meta["estimator"].get(
             "thrust_time_constant_estimate") if args.estimate_lag else None,
+        "estimated_param_factors": result.meta["estimator"].get("param_factors_estimate"),
         "max_abs_thrust_n": float(np.abs(result.thrust).max()),
         "plan_cost": plan_cost, "plan_file": args.plan_file,
     }  # fmt: skip

@@ -31,6 +31,7 @@ from .estimator import (
     ExtendedKalmanFilter,
     make_lag_prediction,
     make_model_error,
+    make_param_prediction,
     make_prediction,
 )
 from .plant import DEFAULT_DISTURBANCE, Plant, PlantSegment
@@ -76,6 +77,7 @@ __all__ = [
     "load_sensors",
     "make_lag_prediction",
     "make_model_error",
+    "make_param_prediction",
     "make_prediction",
     "measurement_model",
     "resolve_sensors",

@@ -75,9 +75,11 @@ __all__ = [
     "DEFAULT_PROCESS_NOISE",
     "DEFAULT_THRUST_LAG_PRIOR",
     "NOISE_FLOOR",
+    "UNESTIMABLE_PARAMS",
     "ExtendedKalmanFilter",
     "make_lag_prediction",
     "make_model_error",
+    "make_param_prediction",
     "make_prediction",
 ]
 
@@ -163,6 +165,14 @@ def make_prediction(
     return fn
 
 
+def _lagged_thrust(u: Any, actual: Any, log_tau: Any, dt: Any) -> tuple[Any, Any]:
+    """The first-order lag's delivered thrust over a step of ``dt`` with ``u`` held: its exact
+    mean ``u + (f - u) T / dt (1 - exp(-dt / T))`` and its end ``u + (f - u) exp(-dt / T)``."""
+    tau = ca.exp(log_tau)
+    decay = ca.exp(-dt / tau)
+    return u + (actual - u) * (tau / dt * (1 - decay)), u + (actual - u) * decay
+
+
 def make_lag_prediction(model: VehicleModel, n_current: int = 2) -> ca.Function:
     """The filter's prediction with the thrusters' lag estimated: two more blocks of states.
 
@@ -185,15 +195,13 @@ def make_lag_prediction(model: VehicleModel, n_current: int = 2) -> ca.Function:
     dt = ca.SX.sym("dt")
     numbers = par.derived.symbol
     with_current = _numbers_with_current(euler, numbers, s[12:m])
-    actual, tau = s[m : m + nt], ca.exp(s[m + nt])
-    decay = ca.exp(-dt / tau)
-    mean = u + (actual - u) * (tau / dt * (1 - decay))
+    mean, end = _lagged_thrust(u, s[m : m + nt], s[m + nt], dt)
 
     def rhs(x: Any) -> Any:
         return par.dynamics_numbers(x, mean, with_current)
 
     x_next = explicit_step(rhs, s[:12], dt, RK4)
-    s_next = ca.vertcat(x_next, s[12:m], u + (actual - u) * decay, s[m + nt])
+    s_next = ca.vertcat(x_next, s[12:m], end, s[m + nt])
     jac = ca.densify(ca.jacobian(s_next, s))
     s_next, jac = ca.cse([s_next, jac])
     fn = ca.Function(
@@ -203,6 +211,113 @@ def make_lag_prediction(model: VehicleModel, n_current: int = 2) -> ca.Function:
     if fn.has_free():
         raise RuntimeError("internal error: ekf_predict_lag has free symbols")
     return fn
+
+
+def make_param_prediction(
+    model: VehicleModel, groups: Sequence[Sequence[int]], n_current: int = 2, lag: bool = False
+) -> ca.Function:
+    """The filter's prediction with some of the vehicle's numbers estimated as factors.
+
+    ``ekf_predict_params(state, thrust, dt, p) -> (next_state, F)``: ``state``
+    is ``[12-vector; current (n_current); k (len(groups))]``, where factor
+    ``k_j`` multiplies the entries ``groups[j]`` of the parameter vector ``p``
+    (:func:`~uv_casadi.model.vector.parameter_layout`; 1: the model's own
+    value).  The step derives the model's numbers (``derive_numbers``) from
+    ``p`` so scaled, replaces their current by the state's, and takes the RK4
+    step of :func:`make_prediction`; the factors and the current are held.
+    With ``lag`` (``ekf_predict_lag_params``) the delivered thrusts and log T
+    of :func:`make_lag_prediction` sit between the current and the factors,
+    and the step takes the lagged thrust as it does.  ``F`` is the exact
+    Jacobian, dense, through the derivation: how a 20 % larger added mass or a
+    higher centre of buoyancy would have moved the step.
+    """
+    euler = model.with_kinematics("euler")
+    par = euler.parametric
+    nt = euler.n_thrusters
+    nf = len(groups)
+    m = 12 + n_current
+    at = m + (nt + 1 if lag else 0)  # the first factor
+    n = at + nf
+    s = ca.SX.sym("state", n)
+    f = ca.SX.sym("thrust", nt)
+    dt = ca.SX.sym("dt")
+    p = ca.SX.sym("p", par.layout.size)
+    scale = [ca.SX(1.0)] * par.layout.size
+    for j, group in enumerate(groups):
+        for i in group:
+            scale[i] = s[at + j]
+    numbers = par.derive_numbers(p * ca.vertcat(*scale))
+    with_current = _numbers_with_current(euler, numbers, s[12:m])
+    thrust, held = f, s[m:]
+    if lag:
+        thrust, end = _lagged_thrust(f, s[m : m + nt], s[m + nt], dt)
+        held = ca.vertcat(end, s[m + nt :])
+
+    def rhs(x: Any) -> Any:
+        return par.dynamics_numbers(x, thrust, with_current)
+
+    x_next = explicit_step(rhs, s[:12], dt, RK4)
+    s_next = ca.vertcat(x_next, s[12:m], held)
+    jac = ca.densify(ca.jacobian(s_next, s))
+    s_next, jac = ca.cse([s_next, jac])
+    fn = ca.Function(
+        "ekf_predict_lag_params" if lag else "ekf_predict_params", [s, f, dt, p], [s_next, jac],
+        ["state", "thrust", "dt", "p"], ["next_state", "F"],
+    )  # fmt: skip
+    if fn.has_free():
+        raise RuntimeError(f"internal error: {fn.name()} has free symbols")
+    return fn
+
+
+UNESTIMABLE_PARAMS = ("environment.current", "thrusters.time_constant", "thrusters.thrust_min",
+                      "thrusters.thrust_max")  # fmt: skip
+"""Parameter keys a filter cannot take as factors: the current is a state of its own, the
+lag is ``estimate_thrust_lag``'s, the saturation a bound rather than a force."""
+
+
+def _param_groups(
+    model: VehicleModel, spec: Any
+) -> tuple[tuple[str, ...], tuple[tuple[int, ...], ...], np.ndarray]:
+    """``estimate_params`` checked: its names, their entries of ``p`` and the factors' prior sds."""
+    if not isinstance(spec, dict) or not spec:
+        raise InputError(
+            "estimate_params",
+            "must be a non-empty dict of parameter names (a key of parameter_layout(), e.g. "
+            "'hydrodynamics.added_mass', or one entry, e.g. 'hydrostatics.r_b[2]') to the "
+            f"prior standard deviation of their factor, e.g. 0.2; got {spec!r}",
+        )
+    layout = model.parametric.layout
+    p = np.asarray(model.p, dtype=float)
+    names: list[str] = []
+    groups: list[tuple[int, ...]] = []
+    stds: list[float] = []
+    seen: set[int] = set()
+    for name, std in spec.items():
+        if not isinstance(name, str):
+            raise InputError("estimate_params", f"keys must be parameter names, got {name!r}")
+        if name.split("[", 1)[0] in UNESTIMABLE_PARAMS:
+            raise InputError(
+                "estimate_params",
+                f"cannot take {name!r} as a factor: none of {', '.join(UNESTIMABLE_PARAMS)} "
+                "can be (the current and the lag have states of their own)",
+            )
+        try:
+            idx = tuple(layout.indices([name]))
+        except InputError as exc:  # an unknown key or entry: named as the dict's
+            raise InputError("estimate_params", f"has {name!r}, whose {exc.detail}") from None
+        if seen.intersection(idx):
+            raise InputError("estimate_params", f"{name!r} overlaps another name of the dict")
+        seen.update(idx)
+        if not np.any(p[list(idx)] != 0.0):
+            raise InputError(
+                "estimate_params",
+                f"{name!r} is 0 in the model, so no factor can move it; got {spec!r}",
+            )
+        sd = check_number(f"estimate_params[{name!r}]", std, positive=True)
+        names.append(name)
+        groups.append(idx)
+        stds.append(float(sd))
+    return tuple(names), tuple(groups), np.array(stds)
 
 
 def make_model_error(model: VehicleModel, n_current: int = 2) -> ca.Function:
@@ -317,6 +432,18 @@ class ExtendedKalmanFilter:
     thrust_lag_std : float, optional
         Prior standard deviation of the log of the time constant; default 1
         (a factor of e either way).
+    estimate_params : dict or None, optional
+        Some of the vehicle's numbers to estimate with the state, each as a
+        factor on the model's value: ``{name: sd}`` where ``name`` is a key of
+        :func:`~uv_casadi.model.vector.parameter_layout` (all its entries
+        scaled by one factor, e.g. ``"hydrodynamics.added_mass"``) or one of its
+        entries (``"hydrostatics.r_b[2]"``, the centre of buoyancy's height
+        with the centre of gravity at the origin), and ``sd`` the prior
+        standard deviation of the factor (0.2 for a number known to about
+        20 %).  The factors start at 1 and are constants; the prediction steps
+        the model on the numbers they give (:func:`make_param_prediction`).
+        Not with ``estimate_thrust_lag`` (tell the lag with
+        ``thrust_time_constant`` instead).  Default ``None``.
     compiled : bool or None, optional
         Compile the prediction to C (``None``: unless ``UV_CASADI_NO_COMPILE``
         is set).
@@ -339,6 +466,12 @@ class ExtendedKalmanFilter:
     thrust_time_constant_ : float or None
         The time constant (s) the filter predicts with: its estimate with
         ``estimate_thrust_lag``, else ``thrust_time_constant``.
+    param_factors_ : dict or None
+        With ``estimate_params``: each name's estimated factor; else ``None``.
+    params_estimate_ : numpy.ndarray or None
+        With ``estimate_params``: the model's parameter vector ``p`` with the
+        estimated factors applied (``VehicleParams.from_vector`` makes a vehicle
+        of it); else ``None``.
     """
 
     def __init__(
@@ -360,6 +493,7 @@ class ExtendedKalmanFilter:
         thrust_time_constant: float | None = None,
         estimate_thrust_lag: bool = False,
         thrust_lag_std: float = 1.0,
+        estimate_params: dict[str, float] | None = None,
         compiled: bool | None = None,
     ) -> None:
         self.model = model
@@ -378,6 +512,7 @@ class ExtendedKalmanFilter:
         self.thrust_time_constant = thrust_time_constant
         self.estimate_thrust_lag = estimate_thrust_lag
         self.thrust_lag_std = thrust_lag_std
+        self.estimate_params = estimate_params
         self.compiled = compiled
 
     @property
@@ -472,6 +607,9 @@ class ExtendedKalmanFilter:
             )
         learn = self.estimate_thrust_lag
         lag_std = check_number("thrust_lag_std", self.thrust_lag_std, positive=True)
+        self._params: tuple[tuple[str, ...], tuple[tuple[int, ...], ...], np.ndarray] | None = None
+        if self.estimate_params is not None:
+            self._params = _param_groups(self.model, self.estimate_params)
         self._learn = learn
         self._lag = None if learn else lag
         self._actual = None if lag is None and not learn else np.zeros(self.model.n_thrusters)
@@ -480,14 +618,24 @@ class ExtendedKalmanFilter:
 
         euler = self.model.with_kinematics("euler")
         key = (euler.structure, nc)
-        if learn:  # the prediction with the delivered thrusts and log T as states
+        params = self._params
+        if params is not None:  # the numbers' factors as states (and the lag's, learning it)
+            groups = params[1]
+            fn = _PREDICTIONS.get(
+                (key, "params", groups, learn),
+                lambda: make_param_prediction(euler, groups, nc, lag=learn),
+            )
+            kernel_key: tuple[Any, ...] = (key, "params", groups, learn, self.compiled)
+        elif learn:  # the prediction with the delivered thrusts and log T as states
             fn = _PREDICTIONS.get((key, "lag"), lambda: make_lag_prediction(euler, nc))
-            kernel_key: tuple[Any, ...] = (key, "lag", self.compiled)
+            kernel_key = (key, "lag", self.compiled)
         else:
             fn = _PREDICTIONS.get(key, lambda: make_prediction(euler, nc))
             kernel_key = (key, self.compiled)
         self._predict = _KERNELS.get(kernel_key, lambda: FunctionKernel(fn, self.compiled))
-        self._numbers = np.array(euler.numbers, dtype=float)
+        self._derived = np.array(euler.numbers, dtype=float)
+        # what the prediction's last input is: the derived numbers, or p for the factors
+        self._numbers = self._derived if params is None else np.array(euler.p, dtype=float)
         self._qc = np.concatenate([np.zeros(6), noise**2, np.full(nc, qc**2)])
         self._error: tuple[Any, float, float] | None = None
         if self.model_error is not None:
@@ -521,6 +669,16 @@ class ExtendedKalmanFilter:
             self.covariance_ = cov
             self._qc = np.concatenate([self._qc, np.zeros(nt + 1)])
             n = n + nt + 1
+        self._factors_at = n  # after the lag's states, if any
+        if params is not None:  # the factors, at 1, with their prior sds; constants
+            nf = len(params[0])
+            self.state_ = np.concatenate([self.state_, np.ones(nf)])
+            cov = np.zeros((n + nf, n + nf))
+            cov[:n, :n] = self.covariance_
+            cov[n:, n:] = np.diag(params[2] ** 2)
+            self.covariance_ = cov
+            self._qc = np.concatenate([self._qc, np.zeros(nf)])
+            n = n + nf
         self.time_ = time0
         self.counts_ = {name: {"used": 0, "rejected": 0, "forced": 0} for name in suite.names}
         self._streak = dict.fromkeys(suite.names, 0)
@@ -552,6 +710,7 @@ class ExtendedKalmanFilter:
         if dt == 0:
             return
         lag, learn, m = self._lag, self._learn, self._m
+        nt = self._factors_at - m - 1  # the delivered thrusts' count, learning the lag
         longest = self.max_step_
         if lag is not None:
             longest = min(longest, 0.5 * lag)
@@ -573,8 +732,10 @@ class ExtendedKalmanFilter:
                 thrust = command + (actual - command) * share
                 actual = command + (actual - command) * decay
             elif learn and self._error is not None:  # the noise at the estimated mean thrust
-                tau = math.exp(s[-1])
-                thrust = command + (s[m:-1] - command) * (tau / h * (1.0 - math.exp(-h / tau)))
+                tau = math.exp(s[m + nt])
+                thrust = command + (s[m : m + nt] - command) * (
+                    tau / h * (1.0 - math.exp(-h / tau))
+                )
             if self._error is not None:
                 qc = self._noise_at(s, thrust)
             s_next, jac = self._predict(s, command if learn else thrust, h, self._numbers)
@@ -593,7 +754,7 @@ class ExtendedKalmanFilter:
         """The continuous process noise at the estimate ``s`` under ``thrust``."""
         assert self._error is not None
         fn, e_h, e_t = self._error
-        hydro, part = fn(s[: self._m], thrust, self._numbers)
+        hydro, part = fn(s[: self._m], thrust, self._derived)
         scale = e_h * np.abs(np.asarray(hydro).ravel()) + e_t * np.abs(np.asarray(part).ravel())
         qc = self._qc.copy()
         qc[6:12] += scale**2 * self._error_span
@@ -767,13 +928,33 @@ class ExtendedKalmanFilter:
     def thrust_actual_(self) -> np.ndarray | None:
         """The thrust (N) the filter takes the thrusters to deliver now, or ``None``."""
         if self._learn:
-            return np.array(self.state_[self._m : -1])
+            return np.array(self.state_[self._m : self._factors_at - 1])
         return None if self._actual is None else self._actual.copy()
 
     @property
     def thrust_time_constant_(self) -> float | None:
         """The thrusters' time constant (s) the filter predicts with, or ``None``."""
-        return math.exp(float(self.state_[-1])) if self._learn else self._lag
+        return math.exp(float(self.state_[self._factors_at - 1])) if self._learn else self._lag
+
+    @property
+    def param_factors_(self) -> dict[str, float] | None:
+        """With ``estimate_params``: each name's estimated factor on the model's value."""
+        if self._params is None:
+            return None
+        names = self._params[0]
+        return {
+            name: float(k) for name, k in zip(names, self.state_[self._factors_at :], strict=True)
+        }
+
+    @property
+    def params_estimate_(self) -> np.ndarray | None:
+        """With ``estimate_params``: the model's ``p`` with the estimated factors applied."""
+        if self._params is None:
+            return None
+        p = np.array(self.model.p, dtype=float)
+        for group, k in zip(self._params[1], self.state_[self._factors_at :], strict=True):
+            p[list(group)] *= k
+        return p
 
     @property
     def is_compiled(self) -> bool:

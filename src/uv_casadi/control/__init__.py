@@ -21,6 +21,7 @@ from .loop import (
     attitude_error,
     closed_loop,
     default_estimator,
+    mismatch_params,
 )
 from .lqr import TrackingLQR
 from .mpc import DEFAULT_WEIGHTS, MpcOptions, MpcStep, NonlinearMPC
@@ -56,6 +57,7 @@ __all__ = [
     "default_estimator",
     "draw_plant",
     "heading_into_current",
+    "mismatch_params",
     "plot_control",
     "unwrap_near",
 ]

@@ -25,7 +25,7 @@ from ..closedloop.sensors import SensorSuite
 from ..errors import InputError
 from ..model.kinematics import rotation_matrices
 from ..model.vehicle import VehicleModel
-from ..validation import check_instance, check_state
+from ..validation import check_instance, check_integer, check_state
 from .mpc import MpcStep
 from .reference import Reference
 
@@ -42,6 +42,7 @@ __all__ = [
     "attitude_error",
     "closed_loop",
     "default_estimator",
+    "mismatch_params",
 ]
 
 KNOWN_START_STD: tuple[float, ...] = (0.05,) * 3 + (0.02,) * 3 + (0.02,) * 6 + (0.2, 0.2)
@@ -67,6 +68,37 @@ without thrust and its thrust's are taken to be 20 % off, the spread of
 MISMATCH_MODEL_ERROR_TIME = 3.0
 """``model_error_time`` (s) of :func:`closed_loop`'s default estimator: how long its
 model's error stays the same (a few seconds of a manoeuvre)."""
+
+
+def mismatch_params(n_thrusters: int = 4) -> dict[str, float]:
+    """``estimate_params`` for a plant unlike its model as :func:`~uv_casadi.control.draw_plant`'s.
+
+    The numbers its plants differ by, each with the prior standard deviation
+    of its factor: the drag (axial, cross-flow and linear, each its own
+    factor), the added mass, the body lift and the centre of buoyancy's
+    height (``hydrostatics.r_b[2]``, the CG at the origin), 0.2 each (drawn
+    within +-20 %); and each thruster's gain, 0.05 (+-5 %).  Pass it to
+    :func:`default_estimator` (or to
+    :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`) to have the filter
+    estimate them with the state.
+
+    Parameters
+    ----------
+    n_thrusters : int, optional
+        The vehicle's thruster count (one gain each); default 4.
+
+    Returns
+    -------
+    dict
+        ``{parameter name: prior sd of its factor}``.
+    """
+    n = check_integer("n_thrusters", n_thrusters, minimum=1)
+    out = {name: 0.2 for name in (
+        "hydrodynamics.cd_axial", "hydrodynamics.cd_crossflow", "hydrodynamics.damping_linear",
+        "hydrodynamics.added_mass", "hydrodynamics.cl_body", "hydrostatics.r_b[2]",
+    )}  # fmt: skip
+    out.update({f"thrusters.gain[{i}]": 0.05 for i in range(n)})
+    return out
 
 
 class Controller(Protocol):
@@ -269,8 +301,13 @@ def closed_loop(
     ekf = estimator
     n_total = round(t_final / period) if period > 0 else 0
 
+    set_params = getattr(controller, "set_params", None)  # a NonlinearMPC's: it adapts
+
     def law(t: float, _estimate: np.ndarray) -> np.ndarray:
         std = ekf.std_[12 : 12 + ekf.n_current]
+        p = ekf.params_estimate_
+        if p is not None and callable(set_params):  # the estimated numbers to its model too
+            set_params(p)
         step = controller.control(t, ekf.estimate, ekf.current_estimate, std)
         steps.append(step)
         held.append(_held(controller, ekf))
@@ -300,6 +337,7 @@ def default_estimator(
     *,
     thrust_time_constant: float | None = None,
     estimate_thrust_lag: bool = False,
+    estimate_params: dict[str, float] | None = None,
     compiled: bool | None = None,
 ) -> ExtendedKalmanFilter:
     """:func:`closed_loop`'s estimator: an EKF on the controller's model, for a plant unlike it.
@@ -325,6 +363,10 @@ def default_estimator(
     estimate_thrust_lag : bool, optional
         Estimate the thrusters' time constant online (default ``False``), as
         :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`.
+    estimate_params : dict or None, optional
+        Numbers of the vehicle to estimate online as factors on the model's
+        (default ``None``), as :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`;
+        :func:`mismatch_params` gives those a drawn plant differs by.
     compiled : bool or None, optional
         As :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`.
 
@@ -339,7 +381,8 @@ def default_estimator(
         model, estimate0=start, initial_std=KNOWN_START_STD,
         process_noise=DEFAULT_PROCESS_NOISE, model_error=MISMATCH_MODEL_ERROR,
         model_error_time=MISMATCH_MODEL_ERROR_TIME, thrust_time_constant=thrust_time_constant,
-        estimate_thrust_lag=estimate_thrust_lag, compiled=compiled,
+        estimate_thrust_lag=estimate_thrust_lag, estimate_params=estimate_params,
+        compiled=compiled,
     )  # fmt: skip
 
 

@@ -101,6 +101,13 @@ saturated): its states are then simulated afresh from its first node under its t
 the step takes damped Gauss-Newton iterations with a line search on the simulated cost
 (as the first step does, at most ``max_iterations``) rather than one full step, and it is
 flagged ``"reseeded"`` (or ``"budget"`` where those iterations do not converge)."""
+STRUCTURAL_PARAMS: tuple[str, ...] = (
+    "thrusters.time_constant", "thrusters.thrust_min", "thrusters.thrust_max",
+    "thrusters.directions", "rigid_body.r_g",
+)  # fmt: skip
+"""The entries of ``p`` that :meth:`NonlinearMPC.set_params` keeps: they decide the
+model's structure (its states, its saturation, its thrust map's form), which its compiled
+problem was built for."""
 HEADING_ACCEPT_SIGMAS = 3.0
 """The held heading turns to face the estimated current once its horizontal speed exceeds
 this many of its standard deviations (and the reference's ``current_threshold``)."""
@@ -1045,6 +1052,8 @@ class NonlinearMPC:
         self._kernel = _kernel_for(self.euler, opts.substeps, opts.compiled)
         self._numbers = np.array(self.euler.numbers, dtype=float)
         self._current_slice = self.euler.parametric.derived.slice_of("current")
+        layout = self.euler.parametric.layout
+        self._structural = np.array(layout.indices(STRUCTURAL_PARAMS))
         # weights, stage by stage (stages 1..N; the last times terminal_factor)
         q = np.concatenate([opts.weight("position", 3), opts.weight("attitude", 3),
                             opts.weight("velocity", 3), opts.weight("rate", 3)])  # fmt: skip
@@ -1101,7 +1110,40 @@ class NonlinearMPC:
         self._facing = False  # the held heading faced the current at the last step
         self._binding = False  # a bound bound at the last QP
         self.n_flagged = 0
+        self._numbers = np.array(self.euler.numbers, dtype=float)  # the model's own again
         return self
+
+    def set_params(self, p: Any) -> None:
+        """Take the vehicle's numbers from ``p`` from the next step on (an adaptive controller).
+
+        ``p`` is a parameter vector of the controller's model
+        (:func:`~uv_casadi.model.vector.parameter_layout`), e.g. an estimator's
+        ``params_estimate_``: the numbers of the NLP are derived from it (one
+        call of ``derive_numbers``; the compiled problem is the same, only its
+        inputs change).  The current stays the estimator's.  Its structure must
+        be the model's: the entries :data:`STRUCTURAL_PARAMS` (the thrust lag,
+        the saturation, the thrust directions, the centre of gravity) equal to
+        the model's own.  :meth:`reset` goes back to the model's numbers.
+
+        Raises
+        ------
+        InputError
+            On a ``p`` of another length, a non-finite entry, or another structure.
+        """
+        par = self.euler.parametric
+        arr = par.layout.check(p, "p")
+        own = np.asarray(self.euler.p, dtype=float)
+        idx = self._structural
+        if not np.array_equal(arr[idx], own[idx]):
+            raise InputError(
+                "p",
+                f"must keep the model's {', '.join(STRUCTURAL_PARAMS)} (its structure); "
+                "build another controller for another structure",
+            )
+        numbers = np.asarray(par.derive_numbers(arr), dtype=float).reshape(-1)
+        if np.isnan(numbers).any():  # (unbounded thrusts are infinite numbers)
+            raise InputError("p", "gives numbers that are not numbers (a mass or inertia of 0?)")
+        self._numbers = numbers
 
     @property
     def heading_current(self) -> np.ndarray | None:

@@ -83,6 +83,29 @@ def test_mpc_estimate_lag_learns_the_plant_s_thrust_lag(capsys: pytest.CaptureFi
     assert plain.code == 0 and plain.json()["estimated_thrust_time_constant_s"] is None
 
 
+@pytest.mark.slow
+def test_mpc_estimate_numbers_learns_the_plant_s_thruster_gains(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """``--estimate-numbers``: on a plant whose gains are ``--thrust-gain 1.04,0.96,1,1.02``
+    (its other numbers the controller's) the estimator's gain factors end within 0.02 of
+    them over the short run (1.027, 0.963, 1.003, 1.006), the other numbers' within 0.01 of
+    1, and ``--json`` reports them; without it, ``None``."""
+    gains = [1.04, 0.96, 1.0, 1.02]
+    ran = run(capsys, "mpc", *SHORT, "--thrust-gain", ",".join(map(str, gains)),
+              "--estimate-numbers", "--json")  # fmt: skip
+    assert ran.code == 0, ran.err
+    factors = ran.json()["estimated_param_factors"]
+    for i, g in enumerate(gains):
+        assert abs(factors.pop(f"thrusters.gain[{i}]") - g) < 0.02
+    assert set(factors) == {"hydrodynamics.cd_axial", "hydrodynamics.cd_crossflow",
+                            "hydrodynamics.damping_linear", "hydrodynamics.added_mass",
+                            "hydrodynamics.cl_body", "hydrostatics.r_b[2]"}  # fmt: skip
+    assert max(abs(v - 1.0) for v in factors.values()) < 0.01
+    plain = run(capsys, "mpc", *SHORT, "--json")
+    assert plain.code == 0 and plain.json()["estimated_param_factors"] is None
+
+
 @pytest.mark.parametrize(
     ("argv", "flag"),
     [

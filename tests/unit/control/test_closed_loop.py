@@ -233,3 +233,48 @@ def test_a_transit_s_spurious_current_does_not_turn_the_hull_in_still_water(
     pos, att = runs[None].hold_error(30.0, TARGET)
     assert pos < 0.05
     assert math.degrees(att) < 1.0
+
+
+@pytest.mark.parametrize(("seed", "speed"), [(33, 0.0606), (64, 0.0452), (7, 0.0)])
+def test_the_estimator_that_learns_the_numbers_faces_the_water_the_current_alone_misses(
+    model: VehicleModel, seed: int, speed: float
+) -> None:
+    """The Monte Carlo's plants 33 and 64 (0.061 and 0.045 m/s currents) and 7 (still
+    water), the 10 s plan, perfect sensors.  The default estimator reads the plant's
+    numbers and lag as water: its current ends 2.8 and 5.0 mm/s off (31.8 mm/s of a
+    spurious current in still water, under the 0.04 threshold), and the hull faces 3.0 and
+    4.4 deg off the water.  Estimating the numbers of :func:`mismatch_params` and the lag
+    with the state (the controller taking them too) the current ends within 1 mm/s (0.7 and
+    0.7 mm/s; 4.5 mm/s in still water), and the pose the water allows holds within the
+    issue's 0.05 m and 1 deg (0.58 and 0.66 deg); the CB's height is learnt within 3 % of
+    the plant's."""
+    from uv_casadi.control import default_estimator, mismatch_params
+
+    plan = Planner(model, intervals=100, t_final=10.0).solve(TARGET)
+    assert plan.success
+    plant, drawn = draw_plant(model.params, seed, Mismatch(current_speed=0.3 if speed else 0.0),
+                              disturbance=CALM)  # fmt: skip
+    current = np.asarray(drawn["current"], dtype=float)
+    assert math.hypot(current[0], current[1]) == pytest.approx(speed, abs=5e-5)
+    allowed = allowed_pose(TARGET, current)
+    runs = {}
+    for learns in (False, True):
+        ekf = default_estimator(model, estimate_thrust_lag=learns,
+                                estimate_params=mismatch_params() if learns else None)  # fmt: skip
+        mpc = NonlinearMPC(model, Reference.track(plan))
+        runs[learns] = closed_loop(mpc, plant, sensors="perfect", estimator=ekf, t_final=40.0,
+                                   seed=seed)  # fmt: skip
+        if learns:
+            factors = ekf.param_factors_
+            assert factors is not None
+            assert abs(factors["hydrostatics.r_b[2]"] - drawn["cb_height"]) < 0.03
+    miss = {k: float(np.hypot(*(r.estimate[-1, 12:14] - current[:2]))) for k, r in runs.items()}
+    assert miss[True] < (0.001 if speed else 0.01)
+    assert miss[False] > 2.5 * miss[True]
+    pos, att = runs[True].hold_error(30.0, allowed)
+    assert pos < 0.05
+    assert math.degrees(att) < 1.0
+    if speed:
+        _, att_plain = runs[False].hold_error(30.0, allowed)
+        assert math.degrees(att_plain) > 2.0
+    assert runs[True].meta["estimator"]["param_factors_estimate"] == factors

@@ -443,3 +443,49 @@ def test_the_held_heading_s_speed_threshold_has_the_same_hysteresis(
         current = ctl.heading_current
         assert current is not None
         assert bool(np.any(current != 0.0)) is facing, (k, speed)
+
+
+def test_set_params_steers_as_the_controller_of_that_vehicle(model: VehicleModel) -> None:
+    """Two paths to one controller: a controller of the model told another vehicle's p
+    (``set_params``: its numbers derived again, nothing rebuilt) returns the thrusts of a
+    controller built on that vehicle; ``reset`` goes back to the model's own."""
+    from uv_casadi import VehicleParams
+    from uv_casadi.model.vector import parameter_layout
+
+    layout = parameter_layout(4)
+    p = np.array(model.p, dtype=float)
+    p[layout.indices(["hydrodynamics.added_mass"])] *= 1.2
+    p[layout.indices(["hydrostatics.r_b[2]"])] *= 0.8
+    p[layout.indices(["thrusters.gain"])] *= [1.05, 0.95, 1.0, 1.02]
+    other = build_model(VehicleParams.from_vector(p, like=model.params), terms="full")
+    ref = Reference.hold([1.0, 0.5, 0.2, 0.0, 0.0, 0.3])
+    x = np.zeros(12)
+    x[6] = 0.2
+    current = np.array([0.05, -0.1, 0.0])
+    told = NonlinearMPC(model, ref, intervals=12)
+    told.set_params(p)
+    built = NonlinearMPC(other, ref, intervals=12)
+    own = NonlinearMPC(model, ref, intervals=12)
+    a, b, c = (ctl.control(0.0, x, current).thrust for ctl in (told, built, own))
+    np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9)
+    assert np.abs(a - c).max() > 1e-3  # the numbers matter
+    told.reset()
+    np.testing.assert_allclose(told.control(0.0, x, current).thrust, c, rtol=1e-9, atol=1e-9)
+
+
+def test_set_params_keeps_the_structure(mpc: NonlinearMPC) -> None:
+    from uv_casadi.model.vector import parameter_layout
+
+    p = np.array(mpc.model.p, dtype=float)
+    with pytest.raises(InputError) as err:
+        mpc.set_params(p[:-1])
+    assert err.value.argument == "p"
+    lagged = p.copy()
+    lagged[parameter_layout(4).index("thrusters.time_constant")] = 0.1
+    with pytest.raises(InputError) as err:
+        mpc.set_params(lagged)
+    assert err.value.argument == "p" and "structure" in str(err.value)
+    bad = p.copy()
+    bad[0] = np.nan
+    with pytest.raises(InputError):
+        mpc.set_params(bad)
