@@ -196,7 +196,7 @@ def warm_up(model: Any, plan: Any, period: float) -> float:
     for learns in ((), ("lag",), ("numbers", "lag")):
         mpc = NonlinearMPC(model, Reference.track(plan))
         plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
-        ekf = learning_estimator(model, learns)
+        ekf = learning_estimator(model, learns) if learns else None
         closed_loop(mpc, plant, sensors="perfect", t_final=1.0, seed=1, period=period,
                     estimator=ekf)  # fmt: skip
     return time.perf_counter() - wall0
@@ -208,7 +208,7 @@ def time_package(
 ) -> dict[str, float]:  # fmt: skip
     mpc = NonlinearMPC(model, Reference.track(plan), method=method)
     plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
-    ekf = learning_estimator(model, learns)
+    ekf = learning_estimator(model, learns) if learns else None
     wall0, cpu0 = time.perf_counter(), time.process_time()
     res = closed_loop(mpc, plant, sensors="perfect", t_final=t_final, seed=1, period=period,
                       estimator=ekf)  # fmt: skip
@@ -256,13 +256,11 @@ the drawn ones: (draw_plant's key, the parameter's name)."""
 
 
 def learning_estimator(model: Any, learns: tuple[str, ...], lag: float | None = None) -> Any:
-    """The default estimator learning ``learns`` (of ``numbers``, ``lag``), or ``None`` (the
-    closed loop's own default) when it learns nothing and is told no lag."""
-    if not learns and lag is None:
-        return None
+    """The default estimator of ``model`` told the lag ``lag`` and learning ``learns`` (of
+    ``numbers``, ``lag``)."""
     return default_estimator(
         model, thrust_time_constant=lag, estimate_thrust_lag="lag" in learns,
-        estimate_params=mismatch_params(model.n_thrusters) if "numbers" in learns else None,
+        estimate_params=mismatch_params(model) if "numbers" in learns else None,
     )  # fmt: skip
 
 

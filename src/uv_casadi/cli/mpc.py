@@ -64,6 +64,7 @@ FLAGS = {
     "sensors": "--sensors",
     "t_from": "--hold-from",
     "plan": "--plan-file",
+    "estimate_params": "--estimate-numbers",
 }
 """The library's keywords -> their flags."""
 
@@ -118,7 +119,8 @@ def add_flags(cmd: Any) -> None:
     cmd.switch("--estimate-numbers",
                help="the estimator learns the plant's drag, added mass, lift, CB height and "
                     "thruster gains as it goes (factors on the controller's, "
-                    "mismatch_params()), and the controller takes them too")  # fmt: skip
+                    "mismatch_params()), and the NMPC takes them too (not --method "
+                    "lqr)")  # fmt: skip
     cmd.value("--seed", type=int, default=0, help="seeds the plant and the sensors (default 0)")
     cmd.value("--out", help="write the run's CSV (and a .json sidecar)")
     cmd.value("--plot", help="write the figure: .png, .pdf or .svg (and a .json sidecar)")
@@ -266,7 +268,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if args.estimate_lag or args.estimate_numbers:
         estimator = default_estimator(
             model, estimate_thrust_lag=bool(args.estimate_lag),
-            estimate_params=mismatch_params(model.n_thrusters) if args.estimate_numbers else None,
+            estimate_params=mismatch_params(model) if args.estimate_numbers else None,
         )  # fmt: skip
     result = closed_loop(
         controller, plant, sensors=args.sensors, estimator=estimator, t_final=args.t_final,

@@ -52,7 +52,7 @@ Start
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import casadi as ca
@@ -61,6 +61,7 @@ from scipy.special import chdtri
 
 from ..caching import BoundedCache
 from ..errors import InputError
+from ..model.vector import STRUCTURAL_PARAMS
 from ..model.vehicle import EULER_STATE_NAMES, VehicleModel
 from ..simulation.integrators import RK4, ButcherTableau, explicit_step
 from ..validation import check_instance, check_integer, check_number, check_state, check_vector
@@ -233,6 +234,14 @@ def make_param_prediction(
     """
     euler = model.with_kinematics("euler")
     par = euler.parametric
+    size = par.layout.size
+    flat = [int(i) for group in groups for i in group]
+    if not all(groups) or len(set(flat)) != len(flat) or not all(0 <= i < size for i in flat):
+        raise InputError(
+            "groups",
+            f"must be non-empty groups of distinct indices of p (0..{size - 1}), none in two "
+            f"groups; got {groups!r}",
+        )
     nt = euler.n_thrusters
     nf = len(groups)
     m = 12 + n_current
@@ -269,17 +278,18 @@ def make_param_prediction(
     return fn
 
 
-UNESTIMABLE_PARAMS = ("environment.current", "thrusters.time_constant", "thrusters.thrust_min",
-                      "thrusters.thrust_max")  # fmt: skip
-"""Parameter keys a filter cannot take as factors: the current is a state of its own, the
-lag is ``estimate_thrust_lag``'s, the saturation a bound rather than a force."""
+UNESTIMABLE_PARAMS: tuple[str, ...] = ("environment.current", *STRUCTURAL_PARAMS)
+"""Parameter keys a filter cannot take as factors: the current is a state of its own, and the
+keys of the model's structure (:data:`~uv_casadi.model.vector.STRUCTURAL_PARAMS`: the lag,
+``estimate_thrust_lag``'s, the saturation, the thrust directions, the centre of gravity) are
+what its compiled Functions, and a controller's, were built for."""
 
 
 def _param_groups(
     model: VehicleModel, spec: Any
 ) -> tuple[tuple[str, ...], tuple[tuple[int, ...], ...], np.ndarray]:
     """``estimate_params`` checked: its names, their entries of ``p`` and the factors' prior sds."""
-    if not isinstance(spec, dict) or not spec:
+    if not isinstance(spec, Mapping) or not spec:
         raise InputError(
             "estimate_params",
             "must be a non-empty dict of parameter names (a key of parameter_layout(), e.g. "
@@ -291,7 +301,6 @@ def _param_groups(
     names: list[str] = []
     groups: list[tuple[int, ...]] = []
     stds: list[float] = []
-    seen: set[int] = set()
     for name, std in spec.items():
         if not isinstance(name, str):
             raise InputError("estimate_params", f"keys must be parameter names, got {name!r}")
@@ -299,15 +308,20 @@ def _param_groups(
             raise InputError(
                 "estimate_params",
                 f"cannot take {name!r} as a factor: none of {', '.join(UNESTIMABLE_PARAMS)} "
-                "can be (the current and the lag have states of their own)",
+                "can be (the current has a state of its own, the lag estimate_thrust_lag; "
+                "the others are the model's structure)",
             )
         try:
             idx = tuple(layout.indices([name]))
         except InputError as exc:  # an unknown key or entry: named as the dict's
-            raise InputError("estimate_params", f"has {name!r}, whose {exc.detail}") from None
-        if seen.intersection(idx):
-            raise InputError("estimate_params", f"{name!r} overlaps another name of the dict")
-        seen.update(idx)
+            raise InputError(
+                "estimate_params", f"has {name!r}, not a parameter: its {exc.argument} {exc.detail}"
+            ) from None
+        for other, group in zip(names, groups, strict=True):
+            if set(group).intersection(idx):
+                raise InputError(
+                    "estimate_params", f"has {name!r} and {other!r}, which share entries of p"
+                )
         if not np.any(p[list(idx)] != 0.0):
             raise InputError(
                 "estimate_params",
@@ -442,8 +456,9 @@ class ExtendedKalmanFilter:
         standard deviation of the factor (0.2 for a number known to about
         20 %).  The factors start at 1 and are constants; the prediction steps
         the model on the numbers they give (:func:`make_param_prediction`).
-        Not with ``estimate_thrust_lag`` (tell the lag with
-        ``thrust_time_constant`` instead).  Default ``None``.
+        With ``estimate_thrust_lag`` the filter learns both.  Default ``None``.
+        The model-error noise (``model_error``) stays that of the model's own
+        numbers.
     compiled : bool or None, optional
         Compile the prediction to C (``None``: unless ``UV_CASADI_NO_COMPILE``
         is set).
@@ -452,7 +467,8 @@ class ExtendedKalmanFilter:
     ----------
     state_ : numpy.ndarray, shape (n,)
         Set by :meth:`start`, as the attributes below: the estimate
-        [12-vector; current].
+        [12-vector; current], then with ``estimate_thrust_lag`` the delivered
+        thrusts and log T, then with ``estimate_params`` the factors.
     covariance_ : numpy.ndarray, shape (n, n)
     time_ : float
         Time of the estimate (s).
@@ -634,8 +650,14 @@ class ExtendedKalmanFilter:
             kernel_key = (key, self.compiled)
         self._predict = _KERNELS.get(kernel_key, lambda: FunctionKernel(fn, self.compiled))
         self._derived = np.array(euler.numbers, dtype=float)
+        # the components of the current not estimated are current0's, as current_estimate says
+        self._derived[euler.parametric.derived.slice_of("current")] = current0
         # what the prediction's last input is: the derived numbers, or p for the factors
-        self._numbers = self._derived if params is None else np.array(euler.p, dtype=float)
+        if params is None:
+            self._numbers = self._derived
+        else:
+            self._numbers = np.array(euler.p, dtype=float)
+            self._numbers[euler.parametric.layout.entry("environment.current").slice] = current0
         self._qc = np.concatenate([np.zeros(6), noise**2, np.full(nc, qc**2)])
         self._error: tuple[Any, float, float] | None = None
         if self.model_error is not None:
@@ -710,7 +732,7 @@ class ExtendedKalmanFilter:
         if dt == 0:
             return
         lag, learn, m = self._lag, self._learn, self._m
-        nt = self._factors_at - m - 1  # the delivered thrusts' count, learning the lag
+        nt = self._factors_at - m - 1 if learn else 0  # the delivered thrusts, learning the lag
         longest = self.max_step_
         if lag is not None:
             longest = min(longest, 0.5 * lag)
@@ -945,6 +967,13 @@ class ExtendedKalmanFilter:
         return {
             name: float(k) for name, k in zip(names, self.state_[self._factors_at :], strict=True)
         }
+
+    @property
+    def param_priors_(self) -> dict[str, float] | None:
+        """With ``estimate_params``: each name's prior standard deviation, as checked."""
+        if self._params is None:
+            return None
+        return {name: float(sd) for name, sd in zip(self._params[0], self._params[2], strict=True)}
 
     @property
     def params_estimate_(self) -> np.ndarray | None:

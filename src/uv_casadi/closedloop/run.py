@@ -207,9 +207,7 @@ def run_closed_loop(
             "thrust_time_constant": estimator.thrust_time_constant,
             "estimate_thrust_lag": estimator.estimate_thrust_lag,
             "thrust_time_constant_estimate": estimator.thrust_time_constant_,
-            "estimate_params": (
-                None if estimator.estimate_params is None else dict(estimator.estimate_params)
-            ),
+            "estimate_params": estimator.param_priors_,
             "param_factors_estimate": estimator.param_factors_,
             "gate": estimator.gate,
         },

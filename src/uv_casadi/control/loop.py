@@ -25,8 +25,8 @@ from ..closedloop.sensors import SensorSuite
 from ..errors import InputError
 from ..model.kinematics import rotation_matrices
 from ..model.vehicle import VehicleModel
-from ..validation import check_instance, check_integer, check_state
-from .mpc import MpcStep
+from ..validation import check_instance, check_state
+from .mpc import MpcStep, NonlinearMPC
 from .reference import Reference
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -70,7 +70,7 @@ MISMATCH_MODEL_ERROR_TIME = 3.0
 model's error stays the same (a few seconds of a manoeuvre)."""
 
 
-def mismatch_params(n_thrusters: int = 4) -> dict[str, float]:
+def mismatch_params(model: VehicleModel | None = None) -> dict[str, float]:
     """``estimate_params`` for a plant unlike its model as :func:`~uv_casadi.control.draw_plant`'s.
 
     The numbers its plants differ by, each with the prior standard deviation
@@ -84,20 +84,29 @@ def mismatch_params(n_thrusters: int = 4) -> dict[str, float]:
 
     Parameters
     ----------
-    n_thrusters : int, optional
-        The vehicle's thruster count (one gain each); default 4.
+    model : VehicleModel, optional
+        The controller's model: one gain per thruster of it, and the numbers
+        that are 0 in it left out (no factor moves them: a vehicle without
+        body lift, a CB at the CG).  Default: the paper's four thrusters, all
+        ten numbers.
 
     Returns
     -------
     dict
         ``{parameter name: prior sd of its factor}``.
     """
-    n = check_integer("n_thrusters", n_thrusters, minimum=1)
+    if model is not None:
+        check_instance("model", model, VehicleModel, "build one with build_model")
+    n = 4 if model is None else model.n_thrusters
     out = {name: 0.2 for name in (
         "hydrodynamics.cd_axial", "hydrodynamics.cd_crossflow", "hydrodynamics.damping_linear",
         "hydrodynamics.added_mass", "hydrodynamics.cl_body", "hydrostatics.r_b[2]",
     )}  # fmt: skip
     out.update({f"thrusters.gain[{i}]": 0.05 for i in range(n)})
+    if model is not None:
+        layout = model.parametric.layout
+        p = np.asarray(model.p, dtype=float)
+        out = {name: sd for name, sd in out.items() if np.any(p[layout.indices([name])] != 0.0)}
     return out
 
 
@@ -269,7 +278,11 @@ def closed_loop(
     sensors : SensorSuite, "default", "perfect", path or None, optional
         The sensors on board; default ``"default"``.
     estimator : ExtendedKalmanFilter, optional
-        Default :func:`default_estimator` of the controller's model.
+        Default :func:`default_estimator` of the controller's model.  One that
+        estimates the vehicle's numbers (``estimate_params``) hands them to a
+        :class:`~uv_casadi.control.NonlinearMPC` at every step
+        (:meth:`~uv_casadi.control.NonlinearMPC.set_params`; its numbers are put
+        back after the run); a :class:`~uv_casadi.control.TrackingLQR` keeps its own.
     t_final : float, optional
         Length of the run (s); default 40.
     period : float, optional
@@ -301,13 +314,16 @@ def closed_loop(
     ekf = estimator
     n_total = round(t_final / period) if period > 0 else 0
 
-    set_params = getattr(controller, "set_params", None)  # a NonlinearMPC's: it adapts
+    # an NMPC takes the numbers an estimator of them estimates, for this run only
+    adapts = isinstance(controller, NonlinearMPC) and ekf.estimate_params is not None
+    params_before = controller.params if isinstance(controller, NonlinearMPC) else None
 
     def law(t: float, _estimate: np.ndarray) -> np.ndarray:
         std = ekf.std_[12 : 12 + ekf.n_current]
-        p = ekf.params_estimate_
-        if p is not None and callable(set_params):  # the estimated numbers to its model too
-            set_params(p)
+        if adapts:
+            p = ekf.params_estimate_
+            assert p is not None and isinstance(controller, NonlinearMPC)
+            controller.set_params(p)
         step = controller.control(t, ekf.estimate, ekf.current_estimate, std)
         steps.append(step)
         held.append(_held(controller, ekf))
@@ -315,7 +331,13 @@ def closed_loop(
             progress(len(steps), n_total)
         return step.thrust
 
-    base = run_closed_loop(plant, sensors, ekf, law, t_final, period=period, x0=x0, seed=seed)
+    try:
+        base = run_closed_loop(plant, sensors, ekf, law, t_final, period=period, x0=x0,
+                               seed=seed)  # fmt: skip
+    finally:
+        if adapts:  # the controller's numbers as they were before the run
+            assert isinstance(controller, NonlinearMPC) and params_before is not None
+            controller.set_params(params_before)
     held.append(_held(controller, ekf))
     meta = dict(base.meta)
     meta["controller"] = controller.describe()

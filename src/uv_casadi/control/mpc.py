@@ -61,6 +61,7 @@ from scipy.linalg import lapack
 
 from ..caching import BoundedCache
 from ..errors import InputError
+from ..model.vector import STRUCTURAL_PARAMS
 from ..model.vehicle import VehicleModel
 from ..simulation.integrators import RK4
 from ..validation import check_choice, check_instance, check_integer, check_number, check_vector
@@ -101,13 +102,6 @@ saturated): its states are then simulated afresh from its first node under its t
 the step takes damped Gauss-Newton iterations with a line search on the simulated cost
 (as the first step does, at most ``max_iterations``) rather than one full step, and it is
 flagged ``"reseeded"`` (or ``"budget"`` where those iterations do not converge)."""
-STRUCTURAL_PARAMS: tuple[str, ...] = (
-    "thrusters.time_constant", "thrusters.thrust_min", "thrusters.thrust_max",
-    "thrusters.directions", "rigid_body.r_g",
-)  # fmt: skip
-"""The entries of ``p`` that :meth:`NonlinearMPC.set_params` keeps: they decide the
-model's structure (its states, its saturation, its thrust map's form), which its compiled
-problem was built for."""
 HEADING_ACCEPT_SIGMAS = 3.0
 """The held heading turns to face the estimated current once its horizontal speed exceeds
 this many of its standard deviations (and the reference's ``current_threshold``)."""
@@ -1050,7 +1044,9 @@ class NonlinearMPC:
                 "thrust_min", f"leaves no thrust within the vehicle's saturation {vlo}..{vhi} N"
             )
         self._kernel = _kernel_for(self.euler, opts.substeps, opts.compiled)
-        self._numbers = np.array(self.euler.numbers, dtype=float)
+        self._own_numbers = np.array(self.euler.numbers, dtype=float)
+        self._numbers = self._own_numbers.copy()
+        self._p = np.array(self.euler.p, dtype=float)
         self._current_slice = self.euler.parametric.derived.slice_of("current")
         layout = self.euler.parametric.layout
         self._structural = np.array(layout.indices(STRUCTURAL_PARAMS))
@@ -1110,8 +1106,13 @@ class NonlinearMPC:
         self._facing = False  # the held heading faced the current at the last step
         self._binding = False  # a bound bound at the last QP
         self.n_flagged = 0
-        self._numbers = np.array(self.euler.numbers, dtype=float)  # the model's own again
         return self
+
+    @property
+    def params(self) -> np.ndarray:
+        """The parameter vector ``p`` the controller's numbers are derived from (a copy): the
+        model's own, or the last :meth:`set_params`'s."""
+        return self._p.copy()
 
     def set_params(self, p: Any) -> None:
         """Take the vehicle's numbers from ``p`` from the next step on (an adaptive controller).
@@ -1121,9 +1122,13 @@ class NonlinearMPC:
         ``params_estimate_``: the numbers of the NLP are derived from it (one
         call of ``derive_numbers``; the compiled problem is the same, only its
         inputs change).  The current stays the estimator's.  Its structure must
-        be the model's: the entries :data:`STRUCTURAL_PARAMS` (the thrust lag,
-        the saturation, the thrust directions, the centre of gravity) equal to
-        the model's own.  :meth:`reset` goes back to the model's numbers.
+        be the model's: the entries
+        :data:`~uv_casadi.model.vector.STRUCTURAL_PARAMS` (the thrust lag, the
+        saturation, the thrust directions, the centre of gravity) equal to the
+        model's own.  The numbers stay until the next call (:meth:`reset` keeps
+        them; ``set_params(mpc.model.p)`` goes back to the model's);
+        :func:`~uv_casadi.control.closed_loop` with an estimator of the numbers
+        sets them at every step and puts back :attr:`params` after the run.
 
         Raises
         ------
@@ -1134,16 +1139,21 @@ class NonlinearMPC:
         arr = par.layout.check(p, "p")
         own = np.asarray(self.euler.p, dtype=float)
         idx = self._structural
-        if not np.array_equal(arr[idx], own[idx]):
+        changed = idx[arr[idx] != own[idx]]
+        if changed.size:
+            i = int(changed[0])
             raise InputError(
                 "p",
-                f"must keep the model's {', '.join(STRUCTURAL_PARAMS)} (its structure); "
+                f"must keep the model's structure ({', '.join(STRUCTURAL_PARAMS)}); its "
+                f"{par.layout.names()[i]} is {float(arr[i])!r}, the model's {float(own[i])!r}: "
                 "build another controller for another structure",
             )
         numbers = np.asarray(par.derive_numbers(arr), dtype=float).reshape(-1)
-        if np.isnan(numbers).any():  # (unbounded thrusts are infinite numbers)
-            raise InputError("p", "gives numbers that are not numbers (a mass or inertia of 0?)")
+        bad = ~np.isfinite(numbers) & np.isfinite(self._own_numbers)  # (unbounded thrusts: inf)
+        if bad.any():
+            raise InputError("p", "gives numbers that are not finite (a mass or an inertia of 0?)")
         self._numbers = numbers
+        self._p = arr.copy()
 
     @property
     def heading_current(self) -> np.ndarray | None:

@@ -55,7 +55,7 @@ from ..validation import check_vector
 if TYPE_CHECKING:
     from .params import VehicleParams
 
-__all__ = ["ParameterEntry", "ParameterLayout", "parameter_layout"]
+__all__ = ["STRUCTURAL_PARAMS", "ParameterEntry", "ParameterLayout", "parameter_layout"]
 
 
 @dataclass(frozen=True)
@@ -149,6 +149,15 @@ _SPEC: tuple[tuple[str, str, Callable[[int], tuple[int, ...]], str, Callable[...
      lambda p: p.body_lift_position),
     ("environment.current", "m/s", lambda n: (3,), "current, NED", lambda p: p.current),
 )  # fmt: skip
+
+
+STRUCTURAL_PARAMS: tuple[str, ...] = (
+    "thrusters.time_constant", "thrusters.thrust_min", "thrusters.thrust_max",
+    "thrusters.directions", "rigid_body.r_g",
+)  # fmt: skip
+"""The keys of ``p`` that decide a model's structure (its states, its saturation, the form of
+its thrust map and of its rigid-body mass; :func:`~uv_casadi.model.vehicle.build_model`): a
+compiled problem built for one structure takes any other entry as an input."""
 
 
 @dataclass(frozen=True)

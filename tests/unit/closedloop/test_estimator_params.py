@@ -145,6 +145,8 @@ def test_without_samples_the_factors_and_their_spread_stay_the_prior(
         ({"hydrodynamics.added_mass[9]": 0.2}, "estimate_params"),
         ({"environment.current": 0.2}, "estimate_params"),
         ({"thrusters.time_constant": 0.2}, "estimate_params"),
+        ({"thrusters.directions[0][0]": 0.1}, "estimate_params"),  # the structure
+        ({"thrusters.thrust_max": 0.1}, "estimate_params"),
         ({"rigid_body.r_g[0]": 0.2}, "estimate_params"),  # 0: no factor moves it
         ({"hydrodynamics.added_mass": 0.2, "hydrodynamics.added_mass[1]": 0.2}, "estimate_params"),
         ({"hydrodynamics.cl_body": -0.1}, "estimate_params['hydrodynamics.cl_body']"),
@@ -159,3 +161,40 @@ def test_bad_estimate_params_are_named(
         ekf.start(0.0)
     assert err.value.argument == argument
     assert "estimate_params" in str(err.value)
+
+
+def test_an_unknown_or_shared_name_is_said_as_such(full_model: VehicleModel) -> None:
+    def message(spec: dict[str, float]) -> str:
+        ekf = ExtendedKalmanFilter(full_model, SensorSuite.default(), estimate_params=spec)
+        with pytest.raises(InputError) as err:
+            ekf.start(0.0)
+        return str(err.value)
+
+    text = message({"hydrodynamics.nothing": 0.2})
+    assert "'hydrodynamics.nothing', not a parameter" in text and "hydrodynamics.cd_axial" in text
+    text = message({"hydrodynamics.added_mass": 0.2, "hydrodynamics.added_mass[1]": 0.2})
+    assert "'hydrodynamics.added_mass[1]' and 'hydrodynamics.added_mass'" in text
+    with pytest.raises(InputError) as err:
+        make_param_prediction(full_model, ((62, 63), (63,)))
+    assert err.value.argument == "groups"
+
+
+def test_the_current_not_estimated_is_current0_s(full_model: VehicleModel) -> None:
+    """The down current the filter does not estimate is ``current0``'s, in its prediction as in
+    ``current_estimate`` (it was the model's own in the prediction): 1 s predicted with
+    ``current0 = (0.1, 0, 0.3)`` lands where the model of a vehicle in that water does, with
+    and without factors."""
+    water = (0.1, 0.0, 0.3)
+    other = build_model(full_model.params.replace(current=water), "full", "euler")
+    from uv_casadi.simulation import make_step
+
+    step = make_step(other)
+    x = np.zeros(12)
+    for _ in range(10):
+        x = np.asarray(step(x, THRUST, 0.1)[0]).ravel()
+    for spec in (None, {"hydrodynamics.cl_body": 0.2}):
+        ekf = ExtendedKalmanFilter(full_model, SensorSuite.perfect(), current0=water,
+                                   estimate_params=spec).start(0.0)  # fmt: skip
+        np.testing.assert_array_equal(ekf.current_estimate, water)
+        ekf.predict(THRUST, 1.0)
+        np.testing.assert_allclose(ekf.estimate, x, rtol=1e-9, atol=1e-12)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from uv_casadi import build_model
-from uv_casadi.closedloop import DEFAULT_PROCESS_NOISE
+from uv_casadi.closedloop import DEFAULT_PROCESS_NOISE, SensorSuite
 from uv_casadi.control import (
     MISMATCH_MODEL_ERROR,
     NonlinearMPC,
@@ -46,4 +46,58 @@ def test_bad_arguments_are_named() -> None:
     assert err.value.argument == "x0"
     with pytest.raises(InputError) as err:
         default_estimator("full")  # type: ignore[arg-type]
+    assert err.value.argument == "model"
+
+
+def test_closed_loop_hands_the_estimated_numbers_to_the_nmpc_for_the_run_only() -> None:
+    """With an estimator of the numbers, closed_loop gives the NMPC the estimator's
+    ``params_estimate_`` before every step (a recording subclass sees each: the last, of
+    0.9 s, near the estimate at the end), and puts its own numbers back after the run;
+    without one it never calls ``set_params``."""
+    from uv_casadi.control import mismatch_params
+
+    model = build_model(terms="full")
+    seen: list[np.ndarray] = []
+
+    class Recording(NonlinearMPC):
+        def set_params(self, p: object) -> None:
+            seen.append(np.array(p, dtype=float))
+            super().set_params(p)
+
+    plant, _ = draw_plant(model.params, 1, disturbance=(0.0,) * 6)
+    mpc = Recording(model, Reference.hold([1.0, 0.0, 1.0, 0.0, 0.0, 0.0]), intervals=10)
+    ekf = default_estimator(model, estimate_params=mismatch_params(model))
+    closed_loop(mpc, plant, sensors="perfect", estimator=ekf, t_final=1.0, seed=2)
+    assert len(seen) == 10 + 1  # ten steps, then the model's own p back
+    np.testing.assert_array_equal(seen[-1], np.asarray(model.p))
+    assert np.any(seen[-2] != np.asarray(model.p))  # the numbers did move
+    # the last step's are the estimate of 0.9 s; the estimate moved on over the last period
+    finite = np.isfinite(seen[-2])  # (the unbounded thrusts' bounds are infinite)
+    end = ekf.params_estimate_
+    assert end is not None
+    np.testing.assert_allclose(seen[-2][finite], end[finite], rtol=0.02)
+    np.testing.assert_array_equal(mpc.params, np.asarray(model.p))
+    seen.clear()
+    closed_loop(mpc, plant, sensors="perfect", t_final=0.5, seed=2)
+    assert seen == []
+
+
+def test_mismatch_params_leaves_out_what_is_zero_in_the_model() -> None:
+    """The paper's vehicle: all ten numbers; REMUS 100 (its CB at the origin, its CG below):
+    the CB's height left out (0: no factor moves it), one gain per thruster kept, and the
+    filter takes the dict."""
+    from uv_casadi.control import mismatch_params
+    from uv_casadi.model import load_params
+
+    paper = mismatch_params(build_model(terms="full"))
+    assert paper == mismatch_params() and len(paper) == 10
+    assert paper["hydrostatics.r_b[2]"] == 0.2 and paper["thrusters.gain[3]"] == 0.05
+    remus = build_model(load_params("remus100"), terms="full")
+    assert remus.params.center_of_buoyancy[2] == 0.0
+    theirs = mismatch_params(remus)
+    assert "hydrostatics.r_b[2]" not in theirs
+    assert sum(k.startswith("thrusters.gain[") for k in theirs) == remus.n_thrusters
+    default_estimator(remus, estimate_params=theirs).start(0.0, sensors=SensorSuite.perfect())
+    with pytest.raises(InputError) as err:
+        mismatch_params("full")  # type: ignore[arg-type]
     assert err.value.argument == "model"

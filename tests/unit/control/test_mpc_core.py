@@ -448,7 +448,8 @@ def test_the_held_heading_s_speed_threshold_has_the_same_hysteresis(
 def test_set_params_steers_as_the_controller_of_that_vehicle(model: VehicleModel) -> None:
     """Two paths to one controller: a controller of the model told another vehicle's p
     (``set_params``: its numbers derived again, nothing rebuilt) returns the thrusts of a
-    controller built on that vehicle; ``reset`` goes back to the model's own."""
+    controller built on that vehicle; ``reset`` keeps them, the model's own p puts its
+    numbers back."""
     from uv_casadi import VehicleParams
     from uv_casadi.model.vector import parameter_layout
 
@@ -470,6 +471,10 @@ def test_set_params_steers_as_the_controller_of_that_vehicle(model: VehicleModel
     np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9)
     assert np.abs(a - c).max() > 1e-3  # the numbers matter
     told.reset()
+    np.testing.assert_array_equal(told.params, p)
+    np.testing.assert_allclose(told.control(0.0, x, current).thrust, b, rtol=1e-9, atol=1e-9)
+    told.set_params(model.p)
+    told.reset()
     np.testing.assert_allclose(told.control(0.0, x, current).thrust, c, rtol=1e-9, atol=1e-9)
 
 
@@ -485,7 +490,14 @@ def test_set_params_keeps_the_structure(mpc: NonlinearMPC) -> None:
     with pytest.raises(InputError) as err:
         mpc.set_params(lagged)
     assert err.value.argument == "p" and "structure" in str(err.value)
+    assert "thrusters.time_constant is 0.1" in str(err.value)
     bad = p.copy()
     bad[0] = np.nan
     with pytest.raises(InputError):
         mpc.set_params(bad)
+    no_inertia = p.copy()  # an infinite inverse mass matrix (K_p is 0 in the paper's model)
+    no_inertia[parameter_layout(4).index("rigid_body.Ixx")] = 0.0
+    with pytest.raises(InputError) as err:
+        mpc.set_params(no_inertia)
+    assert "not finite" in str(err.value)
+    np.testing.assert_array_equal(mpc.params, p)  # refused: the numbers as they were
