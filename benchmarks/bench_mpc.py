@@ -58,7 +58,8 @@ fewer steps of the plain controller and 10 Monte Carlo runs; ``--runs N``;
 ``--speed-only``: the speed table alone, no Monte Carlo; ``--skip-speed``: the
 Monte Carlo alone; ``--plan-time S``: the Monte Carlo's plan, 10 s by default;
 ``--current-speed``, ``--differences``, ``--estimator-knows``,
-``--estimator-learns`` as above).
+``--estimator-learns`` as above; ``--current-threshold S``: the held heading's speed
+threshold, default ``DEFAULT_CURRENT_THRESHOLD``).
 One BLAS thread: the controller's matrices are small, and a second thread
 only contends with the plant on a 2-core machine.
 """
@@ -286,7 +287,8 @@ def estimator_for(
 
 def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = False,
                 current_speed: float = 0.3, differences: tuple[str, ...] = DIFFERENCES,
-                knows: tuple[str, ...] = (), learns: tuple[str, ...] = ()) -> None:  # fmt: skip
+                knows: tuple[str, ...] = (), learns: tuple[str, ...] = (),
+                threshold: float = DEFAULT_CURRENT_THRESHOLD) -> None:  # fmt: skip
     tol = (0.05, 1.0) if sensors == "perfect" else (0.2, 3.0)
     rows = []
     taus: list[float] = []
@@ -296,7 +298,7 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
     for i in range(runs):
         plant, drawn = draw_plant(model.params, i, mismatch, disturbance=CALM)
         current = np.asarray(drawn["current"], dtype=float)
-        ref = Reference.track(plan, current_threshold=0.0) if oracle else Reference.track(plan)
+        ref = Reference.track(plan, current_threshold=0.0 if oracle else threshold)
         mpc: Any = NonlinearMPC(model, ref)
         if oracle:
             mpc = KnownCurrent(mpc, current)
@@ -321,6 +323,8 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
     ok_pos = arr[:, 2] <= tol[0]
     ok_held = ok_pos & (arr[:, 5] <= tol[1])
     who = "the true current told to the controller" if oracle else "the estimator's current"
+    if not oracle:
+        who += f" (the held heading's threshold {threshold:g} m/s)"
     if knows:
         who += f", the estimator told the plant's {' and '.join(knows)}"
     if learns:
@@ -343,7 +347,7 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
         print(f"  still water: the estimated current ends at a median "
               f"{1e3 * np.median(arr[:, 6]):.1f} mm/s (largest {1e3 * arr[:, 6].max():.1f}), "
               f"which the held heading turns into above "
-              f"max({1e3 * DEFAULT_CURRENT_THRESHOLD:g} mm/s, 3 sd)")  # fmt: skip
+              f"max({1e3 * threshold:g} mm/s, 3 sd)")  # fmt: skip
     for lo, hi in ((0.0, 0.03), (0.03, 0.1), (0.1, 0.3)):
         sel = (arr[:, 1] >= lo) & (arr[:, 1] < hi + 1e-12 * (hi == 0.3))
         if sel.any() and current_speed > 0:
@@ -399,6 +403,9 @@ def main() -> None:
                          "time constant); default nothing")  # fmt: skip
     ap.add_argument("--estimator-learns-lag", action="store_true",
                     help="as --estimator-learns lag")  # fmt: skip
+    ap.add_argument("--current-threshold", type=float, default=DEFAULT_CURRENT_THRESHOLD,
+                    help="the held heading's speed threshold (m/s) of the Monte Carlo's "
+                         "controller (default DEFAULT_CURRENT_THRESHOLD)")  # fmt: skip
     ap.add_argument("--plan-time", type=float, default=10.0,
                     help="length (s) of the Monte Carlo's plan to the target (default 10; "
                          "the speed rows always track the 20 s plan)")  # fmt: skip
@@ -421,6 +428,8 @@ def main() -> None:
         ap.error(f"--estimator-learns: expected numbers and/or lag, got {args.estimator_learns}")
     if args.estimator_learns_lag and "lag" not in learns:
         learns += ("lag",)
+    if not args.current_threshold >= 0:
+        ap.error(f"--current-threshold: expected a speed >= 0 (m/s), got {args.current_threshold}")
     if args.current_speed < 0:
         ap.error(f"--current-speed: expected a speed >= 0 (m/s), got {args.current_speed}")
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
@@ -483,7 +492,7 @@ def main() -> None:
         mc_plan = Planner(model, intervals=100, t_final=args.plan_time).solve(TARGET)
         print(f"\nMonte Carlo plan: {args.plan_time:g} s to the target, 100 intervals")
         monte_carlo(model, mc_plan, runs, args.sensors, args.oracle, args.current_speed,
-                    differences, knows, learns)  # fmt: skip
+                    differences, knows, learns, args.current_threshold)  # fmt: skip
 
 
 if __name__ == "__main__":
