@@ -128,6 +128,22 @@ def _numbers_with_current(euler: VehicleModel, numbers: Any, current: Any) -> An
     return ca.vertcat(*parts)
 
 
+def _prediction_function(
+    name: str, s: Any, thrust: Any, dt: Any, last: tuple[str, Any], s_next: Any
+) -> ca.Function:
+    """``name(state, thrust, dt, <last>) -> (next_state, F)`` of a step ``s_next`` of ``s``,
+    with its exact Jacobian ``F``, dense; ``last`` is the fourth input's (name, symbol)."""
+    jac = ca.densify(ca.jacobian(s_next, s))
+    s_next, jac = ca.cse([s_next, jac])
+    fn = ca.Function(
+        name, [s, thrust, dt, last[1]], [s_next, jac],
+        ["state", "thrust", "dt", last[0]], ["next_state", "F"],
+    )  # fmt: skip
+    if fn.has_free():
+        raise RuntimeError(f"internal error: {name} has free symbols")
+    return fn
+
+
 def make_prediction(
     model: VehicleModel, n_current: int = 2, tableau: ButcherTableau = RK4
 ) -> ca.Function:
@@ -155,15 +171,44 @@ def make_prediction(
     # the current is held over the step (its rows of the stages are zero), so
     # substituting s[12:] in the numbers for each stage is exact
     s_next = explicit_step(rhs, s, dt, tableau)
-    jac = ca.densify(ca.jacobian(s_next, s))
-    s_next, jac = ca.cse([s_next, jac])
-    fn = ca.Function(
-        "ekf_predict", [s, f, dt, numbers], [s_next, jac],
-        ["state", "thrust", "dt", "numbers"], ["next_state", "F"],
-    )  # fmt: skip
-    if fn.has_free():
-        raise RuntimeError("internal error: ekf_predict has free symbols")
-    return fn
+    return _prediction_function("ekf_predict", s, f, dt, ("numbers", numbers), s_next)
+
+
+def _augmented_prediction(
+    model: VehicleModel, n_current: int, lag: bool, groups: Sequence[Sequence[int]]
+) -> ca.Function:
+    """The prediction of :func:`make_lag_prediction` (``lag``, no ``groups``: on the derived
+    numbers) and of :func:`make_param_prediction` (on ``p``, its ``groups`` scaled by factors)."""
+    euler = model.with_kinematics("euler")
+    par = euler.parametric
+    nt = euler.n_thrusters
+    m = 12 + n_current
+    at = m + (nt + 1 if lag else 0)  # the first factor
+    s = ca.SX.sym("state", at + len(groups))
+    f = ca.SX.sym("thrust", nt)
+    dt = ca.SX.sym("dt")
+    if groups:  # the numbers derived from p, scaled by the factors, inside the step
+        last = ("p", ca.SX.sym("p", par.layout.size))
+        scale = [ca.SX(1.0)] * par.layout.size
+        for j, group in enumerate(groups):
+            for i in group:
+                scale[i] = s[at + j]
+        numbers = par.derive_numbers(last[1] * ca.vertcat(*scale))
+    else:
+        last = ("numbers", par.derived.symbol)
+        numbers = last[1]
+    with_current = _numbers_with_current(euler, numbers, s[12:m])
+    thrust, held = f, s[m:]
+    if lag:  # the delivered thrust's exact mean over the step, and its end
+        thrust, end = _lagged_thrust(f, s[m : m + nt], s[m + nt], dt)
+        held = ca.vertcat(end, s[m + nt :])
+
+    def rhs(x: Any) -> Any:
+        return par.dynamics_numbers(x, thrust, with_current)
+
+    x_next = explicit_step(rhs, s[:12], dt, RK4)
+    name = "ekf_predict" + ("_lag" if lag else "") + ("_params" if groups else "")
+    return _prediction_function(name, s, f, dt, last, ca.vertcat(x_next, s[12:m], held))
 
 
 def _lagged_thrust(u: Any, actual: Any, log_tau: Any, dt: Any) -> tuple[Any, Any]:
@@ -186,32 +231,7 @@ def make_lag_prediction(model: VehicleModel, n_current: int = 2) -> ca.Function:
     and the step ends at ``u + (f - u) exp(-dt / T)``; ``T`` and the current are
     held.  ``F`` is the exact Jacobian, dense.
     """
-    euler = model.with_kinematics("euler")
-    par = euler.parametric
-    nt = euler.n_thrusters
-    m = 12 + n_current
-    n = m + nt + 1
-    s = ca.SX.sym("state", n)
-    u = ca.SX.sym("thrust", nt)
-    dt = ca.SX.sym("dt")
-    numbers = par.derived.symbol
-    with_current = _numbers_with_current(euler, numbers, s[12:m])
-    mean, end = _lagged_thrust(u, s[m : m + nt], s[m + nt], dt)
-
-    def rhs(x: Any) -> Any:
-        return par.dynamics_numbers(x, mean, with_current)
-
-    x_next = explicit_step(rhs, s[:12], dt, RK4)
-    s_next = ca.vertcat(x_next, s[12:m], end, s[m + nt])
-    jac = ca.densify(ca.jacobian(s_next, s))
-    s_next, jac = ca.cse([s_next, jac])
-    fn = ca.Function(
-        "ekf_predict_lag", [s, u, dt, numbers], [s_next, jac],
-        ["state", "thrust", "dt", "numbers"], ["next_state", "F"],
-    )  # fmt: skip
-    if fn.has_free():
-        raise RuntimeError("internal error: ekf_predict_lag has free symbols")
-    return fn
+    return _augmented_prediction(model, n_current, True, ())
 
 
 def make_param_prediction(
@@ -232,50 +252,18 @@ def make_param_prediction(
     Jacobian, dense, through the derivation: how a 20 % larger added mass or a
     higher centre of buoyancy would have moved the step.
     """
-    euler = model.with_kinematics("euler")
-    par = euler.parametric
-    size = par.layout.size
+    size = model.parametric.layout.size
     flat = [int(i) for group in groups for i in group]
-    if not all(groups) or len(set(flat)) != len(flat) or not all(0 <= i < size for i in flat):
+    if (
+        not groups or not all(groups) or len(set(flat)) != len(flat)
+        or not all(0 <= i < size for i in flat)
+    ):  # fmt: skip
         raise InputError(
             "groups",
             f"must be non-empty groups of distinct indices of p (0..{size - 1}), none in two "
             f"groups; got {groups!r}",
         )
-    nt = euler.n_thrusters
-    nf = len(groups)
-    m = 12 + n_current
-    at = m + (nt + 1 if lag else 0)  # the first factor
-    n = at + nf
-    s = ca.SX.sym("state", n)
-    f = ca.SX.sym("thrust", nt)
-    dt = ca.SX.sym("dt")
-    p = ca.SX.sym("p", par.layout.size)
-    scale = [ca.SX(1.0)] * par.layout.size
-    for j, group in enumerate(groups):
-        for i in group:
-            scale[i] = s[at + j]
-    numbers = par.derive_numbers(p * ca.vertcat(*scale))
-    with_current = _numbers_with_current(euler, numbers, s[12:m])
-    thrust, held = f, s[m:]
-    if lag:
-        thrust, end = _lagged_thrust(f, s[m : m + nt], s[m + nt], dt)
-        held = ca.vertcat(end, s[m + nt :])
-
-    def rhs(x: Any) -> Any:
-        return par.dynamics_numbers(x, thrust, with_current)
-
-    x_next = explicit_step(rhs, s[:12], dt, RK4)
-    s_next = ca.vertcat(x_next, s[12:m], held)
-    jac = ca.densify(ca.jacobian(s_next, s))
-    s_next, jac = ca.cse([s_next, jac])
-    fn = ca.Function(
-        "ekf_predict_lag_params" if lag else "ekf_predict_params", [s, f, dt, p], [s_next, jac],
-        ["state", "thrust", "dt", "p"], ["next_state", "F"],
-    )  # fmt: skip
-    if fn.has_free():
-        raise RuntimeError(f"internal error: {fn.name()} has free symbols")
-    return fn
+    return _augmented_prediction(model, n_current, lag, groups)
 
 
 UNESTIMABLE_PARAMS: tuple[str, ...] = ("environment.current", *STRUCTURAL_PARAMS)
@@ -694,6 +682,11 @@ class ExtendedKalmanFilter:
         self._factors_at = n  # after the lag's states, if any
         if params is not None:  # the factors, at 1, with their prior sds; constants
             nf = len(params[0])
+            # p's entries, and which factor (1 + its index; 0: none) scales each
+            self._p0 = np.array(self.model.p, dtype=float)
+            self._factor_of = np.zeros(self._p0.size, dtype=int)
+            for j, group in enumerate(params[1]):
+                self._factor_of[list(group)] = j + 1
             self.state_ = np.concatenate([self.state_, np.ones(nf)])
             cov = np.zeros((n + nf, n + nf))
             cov[:n, :n] = self.covariance_
@@ -980,10 +973,9 @@ class ExtendedKalmanFilter:
         """With ``estimate_params``: the model's ``p`` with the estimated factors applied."""
         if self._params is None:
             return None
-        p = np.array(self.model.p, dtype=float)
-        for group, k in zip(self._params[1], self.state_[self._factors_at :], strict=True):
-            p[list(group)] *= k
-        return p
+        scale = np.concatenate([[1.0], self.state_[self._factors_at :]])
+        out: np.ndarray = self._p0 * scale[self._factor_of]
+        return out
 
     @property
     def is_compiled(self) -> bool:

@@ -1046,7 +1046,8 @@ class NonlinearMPC:
         self._kernel = _kernel_for(self.euler, opts.substeps, opts.compiled)
         self._own_numbers = np.array(self.euler.numbers, dtype=float)
         self._numbers = self._own_numbers.copy()
-        self._p = np.array(self.euler.p, dtype=float)
+        self._own_p = np.array(self.euler.p, dtype=float)
+        self._p = self._own_p.copy()
         self._current_slice = self.euler.parametric.derived.slice_of("current")
         layout = self.euler.parametric.layout
         self._structural = np.array(layout.indices(STRUCTURAL_PARAMS))
@@ -1137,7 +1138,7 @@ class NonlinearMPC:
         """
         par = self.euler.parametric
         arr = par.layout.check(p, "p")
-        own = np.asarray(self.euler.p, dtype=float)
+        own = self._own_p
         idx = self._structural
         changed = idx[arr[idx] != own[idx]]
         if changed.size:
