@@ -59,7 +59,8 @@ fewer steps of the plain controller and 10 Monte Carlo runs; ``--runs N``;
 Monte Carlo alone; ``--plan-time S``: the Monte Carlo's plan, 10 s by default;
 ``--current-speed``, ``--differences``, ``--estimator-knows``,
 ``--estimator-learns`` as above; ``--current-threshold S``: the held heading's speed
-threshold, default ``DEFAULT_CURRENT_THRESHOLD``).
+threshold, default ``DEFAULT_CURRENT_THRESHOLD``, ``LEARNT_CURRENT_THRESHOLD`` with
+``--estimator-learns numbers,lag``).
 One BLAS thread: the controller's matrices are small, and a second thread
 only contends with the plant on a 2-core machine.
 """
@@ -81,6 +82,7 @@ from uv_casadi import build_model
 from uv_casadi.control import (
     DEFAULT_CURRENT_THRESHOLD,
     DEFAULT_WEIGHTS,
+    LEARNT_CURRENT_THRESHOLD,
     Mismatch,
     NonlinearMPC,
     Reference,
@@ -403,9 +405,10 @@ def main() -> None:
                          "time constant); default nothing")  # fmt: skip
     ap.add_argument("--estimator-learns-lag", action="store_true",
                     help="as --estimator-learns lag")  # fmt: skip
-    ap.add_argument("--current-threshold", type=float, default=DEFAULT_CURRENT_THRESHOLD,
+    ap.add_argument("--current-threshold", type=float,
                     help="the held heading's speed threshold (m/s) of the Monte Carlo's "
-                         "controller (default DEFAULT_CURRENT_THRESHOLD)")  # fmt: skip
+                         "controller (default DEFAULT_CURRENT_THRESHOLD; "
+                         "LEARNT_CURRENT_THRESHOLD learning numbers,lag)")  # fmt: skip
     ap.add_argument("--plan-time", type=float, default=10.0,
                     help="length (s) of the Monte Carlo's plan to the target (default 10; "
                          "the speed rows always track the 20 s plan)")  # fmt: skip
@@ -428,6 +431,9 @@ def main() -> None:
         ap.error(f"--estimator-learns: expected numbers and/or lag, got {args.estimator_learns}")
     if args.estimator_learns_lag and "lag" not in learns:
         learns += ("lag",)
+    if args.current_threshold is None:  # the learning filter's spread is honest
+        learnt = "numbers" in learns and "lag" in learns
+        args.current_threshold = LEARNT_CURRENT_THRESHOLD if learnt else DEFAULT_CURRENT_THRESHOLD
     if not args.current_threshold >= 0:
         ap.error(f"--current-threshold: expected a speed >= 0 (m/s), got {args.current_threshold}")
     if args.current_speed < 0:

@@ -121,6 +121,10 @@ def add_flags(cmd: Any) -> None:
                     "thruster gains as it goes (factors on the controller's, "
                     "mismatch_params()), and the NMPC takes them too (not --method "
                     "lqr)")  # fmt: skip
+    cmd.value("--current-threshold", type=float,
+              help="current speed (m/s) from which the held heading faces into the estimated "
+                   "current (and three of its standard deviations); default 0.04, 0.01 with "
+                   "--estimate-lag and --estimate-numbers")  # fmt: skip
     cmd.value("--seed", type=int, default=0, help="seeds the plant and the sensors (default 0)")
     cmd.value("--out", help="write the run's CSV (and a .json sidecar)")
     cmd.value("--plot", help="write the figure: .png, .pdf or .svg (and a .json sidecar)")
@@ -177,6 +181,8 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """
     from ..closedloop import Plant
     from ..control import (
+        DEFAULT_CURRENT_THRESHOLD,
+        LEARNT_CURRENT_THRESHOLD,
         MpcOptions,
         NonlinearMPC,
         Reference,
@@ -202,6 +208,11 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if method not in ("rti", "sqp", "lqr"):
         raise UsageError.for_flag("--method", f"must be rti, sqp or lqr, got {method!r}")
     check_outputs([("--out", args.out), ("--plot", args.plot)])
+    given = args.current_threshold
+    if given is not None and not (math.isfinite(given) and given >= 0):
+        raise UsageError.for_flag(
+            "--current-threshold", f"expected a current speed >= 0 (m/s), got {given:g}"
+        )
     current = floats("--current", args.current, 3, " (m/s)") if args.current else None
     n_thr = 4
     gain = floats("--thrust-gain", args.thrust_gain, n_thr) if args.thrust_gain else None
@@ -249,10 +260,17 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         if not plan.success:
             raise RequestNotMetError(plan.message, heading="no plan to track", status="failed")
         plan_cost = plan.cost
+    threshold = args.current_threshold
+    if threshold is None:  # the learning estimator's spread is honest: its sd decide
+        learns = args.estimate_lag and args.estimate_numbers
+        threshold = LEARNT_CURRENT_THRESHOLD if learns else DEFAULT_CURRENT_THRESHOLD
     try:
-        reference = Reference.track(plan)
+        reference = Reference.track(plan, current_threshold=threshold)
     except InputError as exc:
-        raise usage_error(exc, {"plan": "--plan-file"}, fallback="--plan-file") from None
+        raise usage_error(
+            exc, {"plan": "--plan-file", "current_threshold": "--current-threshold"},
+            fallback="--plan-file",
+        ) from None  # fmt: skip
     options = MpcOptions(
         horizon=args.horizon, intervals=args.intervals,
         method="rti" if method == "lqr" else method, max_iterations=args.max_iterations,

@@ -28,6 +28,7 @@ from .mpc import DEFAULT_WEIGHTS, MpcOptions, MpcStep, NonlinearMPC
 from .reference import (
     DEFAULT_CURRENT_THRESHOLD,
     DEFAULT_TURN_RATE,
+    LEARNT_CURRENT_THRESHOLD,
     Reference,
     allowed_pose,
     heading_into_current,
@@ -40,6 +41,7 @@ __all__ = [
     "DEFAULT_TURN_RATE",
     "DEFAULT_WEIGHTS",
     "KNOWN_START_STD",
+    "LEARNT_CURRENT_THRESHOLD",
     "MISMATCH_MODEL_ERROR",
     "MISMATCH_MODEL_ERROR_TIME",
     "MISMATCH_PROCESS_NOISE",

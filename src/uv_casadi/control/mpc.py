@@ -71,7 +71,7 @@ __all__ = ["DEFAULT_WEIGHTS", "MpcOptions", "MpcStep", "NonlinearMPC"]
 
 DEFAULT_WEIGHTS: dict[str, tuple[float, ...]] = {
     "position": (3000.0, 3000.0, 3000.0),
-    "attitude": (1.0, 2000.0, 12000.0),
+    "attitude": (1.0, 6000.0, 12000.0),
     "velocity": (5.0, 5.0, 5.0),
     "rate": (5.0, 5.0, 5.0),
     "thrust": (0.01,),
@@ -84,7 +84,11 @@ and thrust change per interval (1/N^2).  Yaw weighs four times a metre of
 position per radian: holding station in a current, a yaw error and a sideways
 drift trade against each other (the hull has no sway thrust); at 4000, before,
 the last degree of yaw settled too slowly to hold 1 deg from 10 s after the plan
-(``bench_mpc.py --oracle``, docs/mpc.md)."""
+(``bench_mpc.py --oracle``, docs/mpc.md).  Pitch weighs 6000 (2000 before 2026-12-25): the
+hull makes vertical force only by pitching, so a controller correcting depth and position
+from noisy sensors pitched about 1 deg (standard deviation) at rest and its attitude
+error reached 3-3.5 deg; at 6000 the Monte Carlo with the default sensors and an
+estimator learning the numbers succeeds 87 times in 100 against 79 (docs/mpc.md)."""
 
 METHODS = ("rti", "sqp")
 QP_SOLVERS = ("daqp", "qpoases")
@@ -103,12 +107,34 @@ the step takes damped Gauss-Newton iterations with a line search on the simulate
 (as the first step does, at most ``max_iterations``) rather than one full step, and it is
 flagged ``"reseeded"`` (or ``"budget"`` where those iterations do not converge)."""
 HEADING_ACCEPT_SIGMAS = 3.0
-"""The held heading turns to face the estimated current once its horizontal speed exceeds
-this many of its standard deviations (and the reference's ``current_threshold``)."""
+"""The held heading turns to face the estimated current once the estimate lies this many
+standard deviations from still water (the distance of its horizontal components, each in
+its own standard deviation: ``hypot(c_n / sd_n, c_e / sd_e)``) and its horizontal speed
+exceeds the reference's ``current_threshold``.  Until 2026-12-25 the speed was compared
+with this many times ``hypot(sd_n, sd_e)``: 3 sqrt(2) = 4.2 standard deviations of each
+component, so a current the filter had resolved (31 mm/s, 10 mm/s each) was held
+sideways and pushed the hull 0.35 m off."""
 HEADING_RELEASE_SIGMAS = 2.0
-"""Having turned, the held heading turns back to the target's only once the estimate's
-horizontal speed falls below this many of its standard deviations, or below the
-threshold times ``HEADING_RELEASE_SIGMAS / HEADING_ACCEPT_SIGMAS`` (two thirds of it)."""
+"""Having turned, the held heading turns back to the target's only once the estimate lies
+within this many standard deviations of still water (as :data:`HEADING_ACCEPT_SIGMAS`),
+or its speed below the threshold times ``HEADING_RELEASE_SIGMAS /
+HEADING_ACCEPT_SIGMAS`` (two thirds of it)."""
+
+
+def _sigmas_from_still(current: np.ndarray, std: np.ndarray) -> float:
+    """How many standard deviations a horizontal current estimate lies from still water.
+
+    ``hypot(c_n / sd_n, c_e / sd_e)`` (the Mahalanobis distance of the two
+    components with their correlation left out); a component known exactly
+    (``sd = 0``) counts as infinitely far unless it is 0 itself.
+    """
+    z = 0.0
+    for c, sd in zip(current.tolist(), std.tolist(), strict=True):
+        if sd > 0.0:
+            z = math.hypot(z, c / sd)
+        elif c != 0.0:
+            return math.inf
+    return z
 
 
 def _weights(name: str, value: Any, n: int) -> np.ndarray:
@@ -1260,12 +1286,13 @@ class NonlinearMPC:
 
         ``current`` is the estimated current (NED, m/s) the model uses;
         ``current_std`` its standard deviations (m/s): the held heading turns
-        to face the current once its horizontal speed exceeds three of them
-        (``HEADING_ACCEPT_SIGMAS``, and the reference's
-        ``current_threshold``), since below that it is indistinguishable from
-        the model's own error, and turns back to the target's heading only
-        below two (``HEADING_RELEASE_SIGMAS``, and two thirds of the
-        threshold): at rest the estimate's
+        to face the current once the estimate lies three standard deviations
+        from still water (``hypot(c_n / sd_n, c_e / sd_e) > 3``,
+        ``HEADING_ACCEPT_SIGMAS``) and its horizontal speed exceeds the
+        reference's ``current_threshold``, since nearer it is
+        indistinguishable from the model's own error, and turns back to the
+        target's heading only within two (``HEADING_RELEASE_SIGMAS``, or
+        below two thirds of the threshold): at rest the estimate's
         spread grows, and a single threshold made the reference jump by up to
         180 deg and back as the speed crossed it.
         """
@@ -1287,9 +1314,9 @@ class NonlinearMPC:
             sd = np.zeros(3)
             given = np.asarray(current_std, dtype=float).reshape(-1)[:3]
             sd[: given.size] = given
-            # turn into it beyond three standard deviations, turn back below two
+            # turn into it beyond three standard deviations from still water, back within two
             k = HEADING_RELEASE_SIGMAS if self._facing else HEADING_ACCEPT_SIGMAS
-            strong = strong and speed > k * float(np.hypot(sd[0], sd[1]))
+            strong = strong and _sigmas_from_still(c[:2], sd[:2]) > k
         self._facing = strong
         heading = c.copy() if strong else np.zeros(3)
         self._heading_current = heading
@@ -1638,4 +1665,10 @@ class NonlinearMPC:
             "thrust_min": self.thrust_min.tolist(),
             "thrust_max": self.thrust_max.tolist(),
             "compiled": self._kernel.is_compiled,
+            "held_heading": {
+                "into_current": bool(getattr(self.reference, "into_current", False)),
+                "current_threshold": float(getattr(self.reference, "current_threshold", 0.0)),
+                "accept_sigmas": HEADING_ACCEPT_SIGMAS,
+                "release_sigmas": HEADING_RELEASE_SIGMAS,
+            },
         }

@@ -29,6 +29,7 @@ from ..validation import check_instance, check_number, check_vector
 
 __all__ = [
     "DEFAULT_CURRENT_THRESHOLD",
+    "LEARNT_CURRENT_THRESHOLD",
     "Reference",
     "allowed_pose",
     "heading_into_current",
@@ -40,7 +41,19 @@ DEFAULT_CURRENT_THRESHOLD = 0.04
 still water a transit leaves the estimator a spurious current (a median of 10 mm/s, up to
 36 mm/s on 100 random mismatched plants: ``bench_mpc.py --skip-speed --current-speed 0``);
 at 0.03 m/s (before) 9 of those 100 turned into it and missed the target's heading by
-10-23 deg, at 0.04 m/s none does."""
+10-23 deg, at 0.04 m/s none does.  That filter reads the model's own errors (its numbers,
+the thrust lag) as water and its spread does not cover them, so the threshold, not the
+spread, keeps its held heading in still water (at 0.01 m/s: 64 of those 100)."""
+
+LEARNT_CURRENT_THRESHOLD = 0.01
+"""The held heading's threshold (m/s) for an estimator that learns the vehicle's numbers and
+its thrust lag (``default_estimator(model, estimate_thrust_lag=True,
+estimate_params=mismatch_params(model))``): its model's errors are in its states, so its
+spread is honest and three standard deviations decide.  Its spurious current in still
+water after the transit is at most 9.4 mm/s with perfect sensors and 18.8 with the
+default ones (``bench_mpc.py --skip-speed --estimator-learns numbers,lag --current-speed
+0``); at 0.01 m/s none of those 100 plants turns, and in currents of 0.01-0.04 m/s the
+hull faces into the water it would otherwise be pushed sideways by (docs/mpc.md)."""
 
 DEFAULT_TURN_RATE = 1.0
 """Rate (rad/s) at which the held heading turns from the plan's last heading to the one

@@ -41,6 +41,7 @@ def test_mpc_writes_the_csv_sidecar_figure_and_json(
     assert np.isclose(data[-1, col("x")], 1.0, atol=0.1)
     sidecar = json.loads(Path(f"{out}.json").read_text())
     assert sidecar["controller"]["controller"] == "nmpc"
+    assert sidecar["controller"]["held_heading"]["current_threshold"] == 0.04
     assert sidecar["plant"]["current"]["velocity"] == [0.05, 0.0, 0.0]
     assert fig.stat().st_size > 10_000 and Path(f"{fig}.json").exists()
 
@@ -106,6 +107,25 @@ def test_mpc_estimate_numbers_learns_the_plant_s_thruster_gains(
     assert plain.code == 0 and plain.json()["estimated_param_factors"] is None
 
 
+@pytest.mark.slow
+def test_mpc_learning_both_lowers_the_held_heading_s_threshold(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """With ``--estimate-lag`` and ``--estimate-numbers`` the held heading's threshold is
+    LEARNT_CURRENT_THRESHOLD (the filter's spread is honest); ``--current-threshold``
+    overrides either default; the sidecar says which was used."""
+    from uv_casadi.control import LEARNT_CURRENT_THRESHOLD
+
+    for extra, want in (([], LEARNT_CURRENT_THRESHOLD), (["--current-threshold", "0.02"], 0.02)):
+        out = tmp_path / f"run{len(extra)}.csv"
+        ran = run(capsys, "mpc", *SHORT, "--estimate-lag", "--estimate-numbers",
+                  "--out", str(out), *extra)  # fmt: skip
+        assert ran.code == 0, ran.err
+        held = json.loads(Path(f"{out}.json").read_text())["controller"]["held_heading"]
+        assert held["current_threshold"] == want
+        assert held["accept_sigmas"] == 3.0 and held["release_sigmas"] == 2.0
+
+
 @pytest.mark.parametrize(
     ("argv", "flag"),
     [
@@ -117,6 +137,8 @@ def test_mpc_estimate_numbers_learns_the_plant_s_thruster_gains(
         (["--target", "1,0,0,0,0,0", "--thrust-gain", "1,1"], "--thrust-gain"),
         (["--target", "1,0,0,0,0,0", "--horizon", "-1"], "--horizon"),
         (["--target", "1,0,0,0,0,0", "--out", "/proc/x.csv"], "--out"),
+        (["--target", "1,0,0,0,0,0", "--current-threshold", "-0.01"], "--current-threshold"),
+        (["--target", "1,0,0,0,0,0", "--current-threshold", "nan"], "--current-threshold"),
     ],
 )
 def test_bad_input_exits_2_naming_the_flag(

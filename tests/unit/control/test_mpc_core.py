@@ -383,7 +383,9 @@ def test_the_held_heading_turns_into_a_current_at_3_sd_and_back_below_2(
     target's as the estimate's speed crossed it, a jump of the reference by up to 180 deg
     (seen on a plant with only the thrust lag unlike the model, in a 0.045 m/s current:
     0.039 m/s against three sd of 0.040). Having turned into the current it now turns
-    back only below two; a new established current is followed, and ``reset`` forgets."""
+    back only within two; a new established current is followed, and ``reset`` forgets.
+    The distance from still water counts each component in its own standard deviation
+    (hypot(c_n / sd_n, c_e / sd_e))."""
     ctl = NonlinearMPC(model, Reference.hold([0.0, 0.0, 0.0, 0.0, 0.0, 0.3]), intervals=10,
                        current_filter=0.0)  # fmt: skip
     x = np.zeros(12)
@@ -397,7 +399,7 @@ def test_the_held_heading_turns_into_a_current_at_3_sd_and_back_below_2(
     def held_yaw() -> float:
         return float(ctl.reference.held_pose(ctl.heading_current)[5])
 
-    doubt = [0.012, 0.012, 0.0]  # hypot 0.017: 0.05 m/s is under three of it, 0.04 over two
+    doubt = [0.018, 0.018, 0.0]  # 0.05 m/s is 2.8 sd from still water, 0.04 m/s 2.2
     ctl.control(0.0, x, c, doubt)
     assert np.array_equal(faced(ctl), np.zeros(3))
     assert held_yaw() == pytest.approx(0.3)
@@ -407,7 +409,7 @@ def test_the_held_heading_turns_into_a_current_at_3_sd_and_back_below_2(
     ctl.control(0.2, x, 0.8 * c, doubt)  # between two and three sd: keeps facing it
     assert np.array_equal(faced(ctl), 0.8 * c)
     assert np.cos(held_yaw() - heading_into_current(c)) == pytest.approx(1.0)
-    ctl.control(0.3, x, 0.8 * c, [0.02, 0.02, 0.0])  # under two: back to the target's
+    ctl.control(0.3, x, 0.8 * c, [0.025, 0.025, 0.0])  # 1.6 sd, within two: the target's
     assert np.array_equal(faced(ctl), np.zeros(3))
     assert held_yaw() == pytest.approx(0.3)
     turned = np.array([0.0, 0.06, 0.0])
@@ -422,6 +424,34 @@ def test_the_held_heading_turns_into_a_current_at_3_sd_and_back_below_2(
     assert ctl.heading_current is None
     ctl.control(0.0, x, 0.8 * c, doubt)  # not facing after a reset: three sd again
     assert np.array_equal(faced(ctl), np.zeros(3))
+
+
+def test_the_held_heading_counts_each_current_component_in_its_own_sd(
+    model: VehicleModel,
+) -> None:
+    """Three standard deviations from still water is hypot(c_n / sd_n, c_e / sd_e) > 3,
+    not a speed above three times hypot(sd_n, sd_e) (before 2026-12-25: 3 sqrt(2) = 4.2
+    sd of each component). Seen in the Monte Carlo (plant 59, bench_mpc.py
+    --estimator-learns numbers,lag): a 0.031 m/s current estimated within 1 mm/s, each
+    component's sd 10 mm/s, was held sideways to the end and pushed the hull 0.35 m off.
+    A current known along one axis is a current, whatever the doubt across it."""
+    ref = Reference.hold([0.0, 0.0, 0.0, 0.0, 0.0, 0.3], current_threshold=0.01)
+    x = np.zeros(12)
+    cases = [
+        ([0.031, 0.0, 0.0], [0.0103, 0.0103, 0.0], True),  # 3.01 sd
+        ([0.022, 0.022, 0.0], [0.0103, 0.0103, 0.0], True),  # 3.02 sd, the same speed
+        ([0.030, 0.0, 0.0], [0.0103, 0.0103, 0.0], False),  # 2.91 sd
+        ([0.030, 0.0, 0.0], [0.005, 0.05, 0.0], True),  # 6 sd along north
+        ([0.0, 0.030, 0.0], [0.005, 0.05, 0.0], False),  # 0.6 sd along east
+        ([0.030, 0.0, 0.0], [0.0, 0.05, 0.0], True),  # north known exactly
+        ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], False),  # still water known exactly
+    ]
+    for current, std, facing in cases:
+        ctl = NonlinearMPC(model, ref, intervals=10, current_filter=0.0)
+        ctl.control(0.0, x, np.array(current), std)
+        held = ctl.heading_current
+        assert held is not None
+        assert bool(np.any(held != 0.0)) is facing, (current, std)
 
 
 def test_the_held_heading_s_speed_threshold_has_the_same_hysteresis(
