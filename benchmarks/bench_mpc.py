@@ -434,8 +434,9 @@ def main() -> None:
     if args.current_threshold is None:  # the learning filter's spread is honest
         learnt = "numbers" in learns and "lag" in learns
         args.current_threshold = LEARNT_CURRENT_THRESHOLD if learnt else DEFAULT_CURRENT_THRESHOLD
-    if not args.current_threshold >= 0:
-        ap.error(f"--current-threshold: expected a speed >= 0 (m/s), got {args.current_threshold}")
+    if not (math.isfinite(args.current_threshold) and args.current_threshold >= 0):
+        ap.error("--current-threshold: expected a finite speed >= 0 (m/s), got "
+                 f"{args.current_threshold}")  # fmt: skip
     if args.current_speed < 0:
         ap.error(f"--current-speed: expected a speed >= 0 (m/s), got {args.current_speed}")
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,

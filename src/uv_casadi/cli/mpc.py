@@ -123,8 +123,10 @@ def add_flags(cmd: Any) -> None:
                     "lqr)")  # fmt: skip
     cmd.value("--current-threshold", type=float,
               help="current speed (m/s) from which the held heading faces into the estimated "
-                   "current (and three of its standard deviations); default 0.04, 0.01 with "
-                   "--estimate-lag and --estimate-numbers")  # fmt: skip
+                   "current (once it is also three standard deviations from still water; not "
+                   "--method lqr); default 0.04 (DEFAULT_CURRENT_THRESHOLD), 0.01 "
+                   "(LEARNT_CURRENT_THRESHOLD) with --estimate-lag and "
+                   "--estimate-numbers")  # fmt: skip
     cmd.value("--seed", type=int, default=0, help="seeds the plant and the sensors (default 0)")
     cmd.value("--out", help="write the run's CSV (and a .json sidecar)")
     cmd.value("--plot", help="write the figure: .png, .pdf or .svg (and a .json sidecar)")
@@ -211,7 +213,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     given = args.current_threshold
     if given is not None and not (math.isfinite(given) and given >= 0):
         raise UsageError.for_flag(
-            "--current-threshold", f"expected a current speed >= 0 (m/s), got {given:g}"
+            "--current-threshold", f"expected a finite current speed >= 0 (m/s), got {given:g}"
         )
     current = floats("--current", args.current, 3, " (m/s)") if args.current else None
     n_thr = 4

@@ -410,5 +410,6 @@ def default_estimator(
 
 def _held(controller: Controller, ekf: ExtendedKalmanFilter) -> np.ndarray:
     current = getattr(controller, "heading_current", None)
-    c = ekf.current_estimate if current is None else current
-    return controller.reference.held_pose(c)
+    if current is None:  # a controller without a held-heading rule: the reference's own
+        return controller.reference.held_pose(ekf.current_estimate)
+    return controller.reference.held_pose(current, threshold=0.0)  # the controller decided

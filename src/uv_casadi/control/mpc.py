@@ -87,8 +87,9 @@ the last degree of yaw settled too slowly to hold 1 deg from 10 s after the plan
 (``bench_mpc.py --oracle``, docs/mpc.md).  Pitch weighs 6000 (2000 before 2026-12-25): the
 hull makes vertical force only by pitching, so a controller correcting depth and position
 from noisy sensors pitched about 1 deg (standard deviation) at rest and its attitude
-error reached 3-3.5 deg; at 6000 the Monte Carlo with the default sensors and an
-estimator learning the numbers succeeds 87 times in 100 against 79 (docs/mpc.md)."""
+error reached 3-3.5 deg: 11 of 100 still-water runs missed the 3 deg with the default
+sensors, none at 6000 (``bench_mpc.py --skip-speed --sensors default --current-speed 0``,
+commits ad20fee and 0accd15; docs/mpc.md)."""
 
 METHODS = ("rti", "sqp")
 QP_SOLVERS = ("daqp", "qpoases")
@@ -126,10 +127,15 @@ def _sigmas_from_still(current: np.ndarray, std: np.ndarray) -> float:
 
     ``hypot(c_n / sd_n, c_e / sd_e)`` (the Mahalanobis distance of the two
     components with their correlation left out); a component known exactly
-    (``sd = 0``) counts as infinitely far unless it is 0 itself.
+    (``sd = 0``) counts as infinitely far unless it is 0 itself, one whose
+    spread is not a number (NaN or infinite) as unknown (it adds nothing), and
+    a negative spread as its magnitude.
     """
     z = 0.0
     for c, sd in zip(current.tolist(), std.tolist(), strict=True):
+        sd = abs(sd)
+        if not math.isfinite(sd):
+            continue
         if sd > 0.0:
             z = math.hypot(z, c / sd)
         elif c != 0.0:
@@ -1311,7 +1317,7 @@ class NonlinearMPC:
             threshold *= HEADING_RELEASE_SIGMAS / HEADING_ACCEPT_SIGMAS
         strong = speed > threshold
         if current_std is not None:
-            sd = np.zeros(3)
+            sd = np.full(3, np.inf)  # a component not given is not known
             given = np.asarray(current_std, dtype=float).reshape(-1)[:3]
             sd[: given.size] = given
             # turn into it beyond three standard deviations from still water, back within two
@@ -1323,7 +1329,8 @@ class NonlinearMPC:
         numbers = self._numbers.copy()
         numbers[self._current_slice] = c
         X, U = self._guess(float(t), heading)
-        ref_X, ref_U = self.reference.sample(t + self._offsets, heading, float(X[0, 5]))
+        # the decision is made (the hysteresis above): the reference takes it as it is
+        ref_X, ref_U = self.reference.sample(t + self._offsets, heading, float(X[0, 5]), 0.0)
         cond = self._subproblem(X, U, ref_X, ref_U, numbers)
         gap = cond["lin"]["gap"]
         reseeded = self._X is not None and not (math.isfinite(gap) and gap <= GAP_RESEED)

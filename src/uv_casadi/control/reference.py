@@ -43,17 +43,20 @@ still water a transit leaves the estimator a spurious current (a median of 10 mm
 at 0.03 m/s (before) 9 of those 100 turned into it and missed the target's heading by
 10-23 deg, at 0.04 m/s none does.  That filter reads the model's own errors (its numbers,
 the thrust lag) as water and its spread does not cover them, so the threshold, not the
-spread, keeps its held heading in still water (at 0.01 m/s: 64 of those 100)."""
+spread, keeps its held heading in still water: at 0.01 m/s 30 of 100 still-water plants turn
+into it or miss (70 / 100 within 0.05 m and 1 deg, against 99 / 100 at 0.04; ``bench_mpc.py
+--skip-speed --current-speed 0 --current-threshold 0.01``, 2026-12-25, commit 0accd15)."""
 
 LEARNT_CURRENT_THRESHOLD = 0.01
 """The held heading's threshold (m/s) for an estimator that learns the vehicle's numbers and
 its thrust lag (``default_estimator(model, estimate_thrust_lag=True,
 estimate_params=mismatch_params(model))``): its model's errors are in its states, so its
 spread is honest and three standard deviations decide.  Its spurious current in still
-water after the transit is at most 9.4 mm/s with perfect sensors and 18.8 with the
+water after the transit is at most 9.7 mm/s with perfect sensors and 16.7 with the
 default ones (``bench_mpc.py --skip-speed --estimator-learns numbers,lag --current-speed
-0``); at 0.01 m/s none of those 100 plants turns, and in currents of 0.01-0.04 m/s the
-hull faces into the water it would otherwise be pushed sideways by (docs/mpc.md)."""
+0``, commit 0accd15), and at 0.01 m/s none of those 100 plants turns into it; in currents
+of 0.03-0.04 m/s the hull faces into water it would otherwise be pushed sideways by
+(docs/mpc.md)."""
 
 DEFAULT_TURN_RATE = 1.0
 """Rate (rad/s) at which the held heading turns from the plan's last heading to the one
@@ -211,12 +214,21 @@ class Reference:
         """The pose held after the plan (m, rad), shape (6,)."""
         return self.states[-1, :6].copy()
 
-    def held_pose(self, current: np.ndarray | None = None) -> np.ndarray:
-        """The pose held past the plan, its heading into ``current`` where that is strong enough."""
+    def held_pose(
+        self, current: np.ndarray | None = None, threshold: float | None = None
+    ) -> np.ndarray:
+        """The pose held past the plan, its heading into ``current`` where that is strong enough.
+
+        Strong enough: a horizontal speed above ``threshold`` (m/s), by default the
+        reference's ``current_threshold``; a controller that has decided already (its
+        hysteresis, the estimate's spread) passes its decision as ``current`` (zeros for
+        "not facing") with ``threshold=0``.
+        """
         pose = self.end_pose
         if self.into_current and current is not None:
             c = np.asarray(current, dtype=float)
-            if np.hypot(c[0], c[1]) > self.current_threshold:
+            limit = self.current_threshold if threshold is None else threshold
+            if np.hypot(c[0], c[1]) > limit:
                 pose[5] = _unwrap_scalar(heading_into_current(c), float(pose[5]))
                 pose[3:5] = 0.0
         return pose
@@ -254,12 +266,12 @@ class Reference:
 
     def _fill_held(
         self, out: np.ndarray, sel: Any, times: np.ndarray, current: np.ndarray | None,
-        yaw_now: float | None,
+        yaw_now: float | None, threshold: float | None = None,
     ) -> None:  # fmt: skip
         """:meth:`sample`'s rows ``out[sel]`` at ``times[sel]``, all past the plan's end: the
         held pose, its heading turning toward the one held at ``turn_rate`` (from the heading
         now when the hold has begun, else from the plan's last heading at its end)."""
-        held = np.concatenate([self.held_pose(current), np.zeros(6)])
+        held = np.concatenate([self.held_pose(current, threshold), np.zeros(6)])
         out[sel] = held
         if yaw_now is not None:
             if self.end_time > times[0]:
@@ -271,11 +283,13 @@ class Reference:
             out[sel, 5] = base + np.sign(turn) * np.minimum(abs(turn), reach)
 
     def sample(
-        self, times: np.ndarray, current: np.ndarray | None = None, yaw_now: float | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
+        self, times: np.ndarray, current: np.ndarray | None = None, yaw_now: float | None = None,
+        threshold: float | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
         """States at ``times`` (m + 1,) and thrusts over the m intervals between them.
 
-        ``current`` (NED, m/s) sets the held heading (``into_current``);
+        ``current`` (NED, m/s) sets the held heading (``into_current``, above
+        ``threshold`` as :meth:`held_pose`);
         ``yaw_now`` (rad), the vehicle's heading at ``times[0]``, makes the
         held heading turn from it at ``turn_rate``.
 
@@ -289,7 +303,7 @@ class Reference:
         any_after = bool(after.any())
         if any_after and bool(after.all()):  # the hold alone: nothing to interpolate
             held = np.empty((times.size, 12))
-            self._fill_held(held, slice(None), times, current, yaw_now)
+            self._fill_held(held, slice(None), times, current, yaw_now, threshold)
             return held, np.zeros((times.size - 1, self.thrusts.shape[1]))
         idx = np.searchsorted(self.times, times, side="right") - 1  # times[idx] <= t
         table = self._table
@@ -314,7 +328,7 @@ class Reference:
                 exact = tc == node
                 out[exact] = self.states[jc[exact]]
         if any_after:
-            self._fill_held(out, after, times, current, yaw_now)
+            self._fill_held(out, after, times, current, yaw_now, threshold)
         if table is not None:  # row idx + 1: zeros before the plan and from its end on
             thrusts = np.take(table[2], idx[:-1] + 1, axis=0)
         else:

@@ -114,8 +114,11 @@ def test_mpc_learning_both_lowers_the_held_heading_s_threshold(
     """With ``--estimate-lag`` and ``--estimate-numbers`` the held heading's threshold is
     LEARNT_CURRENT_THRESHOLD (the filter's spread is honest); ``--current-threshold``
     overrides either default; the sidecar says which was used."""
-    from uv_casadi.control import LEARNT_CURRENT_THRESHOLD
+    from uv_casadi.control import DEFAULT_CURRENT_THRESHOLD, LEARNT_CURRENT_THRESHOLD
 
+    told = " ".join(run(capsys, "mpc", "--help").out.split())  # the help names the constants
+    assert f"default {DEFAULT_CURRENT_THRESHOLD:g} (DEFAULT_CURRENT_THRESHOLD)" in told
+    assert f"{LEARNT_CURRENT_THRESHOLD:g} (LEARNT_CURRENT_THRESHOLD)" in told
     for extra, want in (([], LEARNT_CURRENT_THRESHOLD), (["--current-threshold", "0.02"], 0.02)):
         out = tmp_path / f"run{len(extra)}.csv"
         ran = run(capsys, "mpc", *SHORT, "--estimate-lag", "--estimate-numbers",

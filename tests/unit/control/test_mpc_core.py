@@ -397,7 +397,7 @@ def test_the_held_heading_turns_into_a_current_at_3_sd_and_back_below_2(
         return current
 
     def held_yaw() -> float:
-        return float(ctl.reference.held_pose(ctl.heading_current)[5])
+        return float(ctl.reference.held_pose(ctl.heading_current, threshold=0.0)[5])
 
     doubt = [0.018, 0.018, 0.0]  # 0.05 m/s is 2.8 sd from still water, 0.04 m/s 2.2
     ctl.control(0.0, x, c, doubt)
@@ -445,9 +445,17 @@ def test_the_held_heading_counts_each_current_component_in_its_own_sd(
         ([0.0, 0.030, 0.0], [0.005, 0.05, 0.0], False),  # 0.6 sd along east
         ([0.030, 0.0, 0.0], [0.0, 0.05, 0.0], True),  # north known exactly
         ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], False),  # still water known exactly
+        ([0.0, 0.050, 0.0], [np.nan, np.nan, 0.0], False),  # a broken spread: unknown
+        ([0.0, 0.050, 0.0], [0.005, np.inf, 0.0], False),  # east not known at all
+        ([0.0, 0.050, 0.0], [0.005], False),  # east not given: not known
+        ([0.050, 0.0, 0.0], [0.005], True),  # north given and 10 sd from still water
+        ([0.0, -0.050, 0.0], [-0.005, -0.005, 0.0], True),  # a negative sd: its magnitude
     ]
+    anywhere = Reference.hold([0.0, 0.0, 0.0, 0.0, 0.0, 0.3], current_threshold=0.0)
     for current, std, facing in cases:
-        ctl = NonlinearMPC(model, ref, intervals=10, current_filter=0.0)
+        # the still-water case with no speed threshold: the spread alone decides
+        reference = anywhere if not any(current) else ref
+        ctl = NonlinearMPC(model, reference, intervals=10, current_filter=0.0)
         ctl.control(0.0, x, np.array(current), std)
         held = ctl.heading_current
         assert held is not None
@@ -460,7 +468,10 @@ def test_the_held_heading_s_speed_threshold_has_the_same_hysteresis(
     """With no doubt about the current, the reference's ``current_threshold`` (default
     DEFAULT_CURRENT_THRESHOLD, 0.04 m/s) decides: a held heading turns into a current above
     it and back only below two thirds of it (HEADING_RELEASE_SIGMAS / HEADING_ACCEPT_SIGMAS),
-    so an estimate hovering about the threshold does not swing the reference back and forth."""
+    so an estimate hovering about the threshold does not swing the reference back and forth.
+    The reference the controller tracks takes its decision as it is: before 2026-12-25 the
+    reference checked the speed against the whole threshold again, so within the band the
+    controller "faced" the water while the yaw it tracked went back to the target's."""
     assert DEFAULT_CURRENT_THRESHOLD == 0.04
     ctl = NonlinearMPC(model, Reference.hold([0.0, 0.0, 0.0, 0.0, 0.0, 0.3]), intervals=10,
                        current_filter=0.0)  # fmt: skip
@@ -469,7 +480,13 @@ def test_the_held_heading_s_speed_threshold_has_the_same_hysteresis(
     steps = [(0.035, False), (0.041, True), (0.035, True), (0.027, True), (0.026, False),
              (0.035, False), (0.041, True)]  # fmt: skip
     for k, (speed, facing) in enumerate(steps):
-        ctl.control(0.1 * k, x, speed * east, sure)
+        ctl.prepare(0.1 * k, speed * east, sure)
+        prepared = ctl._prepared
+        assert prepared is not None
+        tracked = prepared["ref_X"][-1, 5]  # the horizon's last node: the turn is done
+        want = heading_into_current(east) if facing else 0.3
+        assert np.cos(tracked - want) == pytest.approx(1.0), (k, speed)
+        ctl.feedback(x)
         current = ctl.heading_current
         assert current is not None
         assert bool(np.any(current != 0.0)) is facing, (k, speed)
