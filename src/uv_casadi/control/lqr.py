@@ -105,6 +105,12 @@ class TrackingLQR:
         """Nothing to forget (the gains are fixed); returns ``self``."""
         return self
 
+    @property
+    def heading_current(self) -> np.ndarray:
+        """The current the held heading faces: none (zeros), since the gains are fixed on the
+        plan's end pose; :func:`~uv_casadi.control.closed_loop` records that pose as held."""
+        return np.zeros(3)
+
     def control(
         self, t: float, x_hat: Any, current: Any = None, current_std: Any = None
     ) -> MpcStep:

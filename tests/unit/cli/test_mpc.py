@@ -129,6 +129,25 @@ def test_mpc_learning_both_lowers_the_held_heading_s_threshold(
         assert held["accept_sigmas"] == 3.0 and held["release_sigmas"] == 2.0
 
 
+def test_mpc_method_lqr_runs_the_baseline_and_judges_it_on_the_pose_it_holds(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """``--method lqr``: the time-varying LQR along the plan, in a current; the held pose
+    in the CSV is the plan's end pose (the LQR does not turn into the water), which the
+    hold error of ``--json`` is measured against."""
+    out = tmp_path / "lqr.csv"
+    ran = run(capsys, "mpc", *SHORT, "--method", "lqr", "--current", "0,0.1,0", "--out",
+              str(out), "--json")  # fmt: skip
+    assert ran.code == 0, ran.err
+    report = ran.json()
+    assert report["method"] == "lqr" and report["flagged_steps"] == 0
+    with open(out, newline="") as fh:
+        rows = list(csv.reader(fh))
+    held = np.array([[float(r[rows[0].index("held_psi")])] for r in rows[1:]])
+    assert np.allclose(held, np.radians(10.0))  # SHORT's target yaw, all along
+    assert json.loads(Path(f"{out}.json").read_text())["controller"]["controller"] == "lqr"
+
+
 @pytest.mark.parametrize(
     ("argv", "flag"),
     [

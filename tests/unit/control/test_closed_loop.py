@@ -236,6 +236,19 @@ def test_a_transit_s_spurious_current_does_not_turn_the_hull_in_still_water(
     assert math.degrees(att) < 1.0
 
 
+def test_the_lqr_s_recorded_held_pose_is_the_pose_it_holds(model: VehicleModel) -> None:
+    """The LQR baseline's gains are fixed on the reference's end pose: it never turns into
+    the current, and the run records that pose as held (before 2026-12-25 the record faced
+    the estimated current above the threshold, so ``hold_error()`` and ``uv-casadi mpc
+    --method lqr`` judged the LQR against a heading it never aimed at)."""
+    pose = np.array([0.5, 0.0, 0.0, 0.0, 0.0, 0.3])
+    lqr = TrackingLQR(model, Reference.hold(pose))
+    plant = Plant(model.params, terms="full", current=(0.0, 0.3, 0.0), disturbance=CALM)
+    run = closed_loop(lqr, plant, sensors="perfect", t_final=4.0, period=0.1, seed=0)
+    assert np.hypot(*run.estimate[-1, 12:14]) > 2 * DEFAULT_CURRENT_THRESHOLD
+    assert np.array_equal(run.held_pose, np.broadcast_to(pose, run.held_pose.shape))
+
+
 def test_the_learning_estimator_s_threshold_turns_the_hull_into_a_weak_current(
     model: VehicleModel,
 ) -> None:
