@@ -60,7 +60,8 @@ Monte Carlo alone; ``--plan-time S``: the Monte Carlo's plan, 10 s by default;
 ``--current-speed``, ``--differences``, ``--estimator-knows``,
 ``--estimator-learns`` as above; ``--current-threshold S``: the held heading's speed
 threshold, default ``DEFAULT_CURRENT_THRESHOLD``, ``LEARNT_CURRENT_THRESHOLD`` with
-``--estimator-learns numbers,lag``).
+``--estimator-learns numbers,lag``; ``--sea``: the plants with the default random
+disturbance the estimator assumes, calm otherwise).
 One BLAS thread: the controller's matrices are small, and a second thread
 only contends with the plant on a 2-core machine.
 """
@@ -79,6 +80,7 @@ import casadi as ca
 import numpy as np
 
 from uv_casadi import build_model
+from uv_casadi.closedloop import DEFAULT_DISTURBANCE
 from uv_casadi.control import (
     DEFAULT_CURRENT_THRESHOLD,
     DEFAULT_WEIGHTS,
@@ -290,15 +292,17 @@ def estimator_for(
 def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = False,
                 current_speed: float = 0.3, differences: tuple[str, ...] = DIFFERENCES,
                 knows: tuple[str, ...] = (), learns: tuple[str, ...] = (),
-                threshold: float = DEFAULT_CURRENT_THRESHOLD) -> None:  # fmt: skip
+                threshold: float = DEFAULT_CURRENT_THRESHOLD,
+                sea: bool = False) -> None:  # fmt: skip
     tol = (0.05, 1.0) if sensors == "perfect" else (0.2, 3.0)
+    disturbance = DEFAULT_DISTURBANCE if sea else CALM
     rows = []
     taus: list[float] = []
     factor_errors: list[list[float]] = []
     wall0 = time.perf_counter()
     mismatch = mismatch_of(current_speed, differences)
     for i in range(runs):
-        plant, drawn = draw_plant(model.params, i, mismatch, disturbance=CALM)
+        plant, drawn = draw_plant(model.params, i, mismatch, disturbance=disturbance)
         current = np.asarray(drawn["current"], dtype=float)
         ref = Reference.track(plan, current_threshold=0.0 if oracle else threshold)
         mpc: Any = NonlinearMPC(model, ref)
@@ -332,6 +336,8 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
     if learns:
         who += f", the estimator learning the plant's {' and '.join(learns)}"
     diffs = ", ".join(differences) if differences else "none"
+    if sea:
+        diffs += ", the plant's random disturbance (DEFAULT_DISTURBANCE, the estimator's own)"
     print(f"\nMonte Carlo, {runs} plants, sensors {sensors}, {who}, currents up to "
           f"{current_speed:g} m/s, the plant's differences from the model: {diffs}, "
           f"{time.perf_counter() - wall0:.0f} s:")  # fmt: skip
@@ -380,6 +386,9 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=None)
     ap.add_argument("--sensors", default="perfect")
     ap.add_argument("--skip-speed", action="store_true")
+    ap.add_argument("--sea", action="store_true",
+                    help="the Monte Carlo's plants with the default random disturbance "
+                         "(DEFAULT_DISTURBANCE, the estimator's sea); default calm")  # fmt: skip
     ap.add_argument("--periods", default="0.1,0.2",
                     help="control periods (s) of this package's controller, comma-separated "
                          "(the rows of the first are named rti, sqp; the plain controller "
@@ -499,7 +508,7 @@ def main() -> None:
         mc_plan = Planner(model, intervals=100, t_final=args.plan_time).solve(TARGET)
         print(f"\nMonte Carlo plan: {args.plan_time:g} s to the target, 100 intervals")
         monte_carlo(model, mc_plan, runs, args.sensors, args.oracle, args.current_speed,
-                    differences, knows, learns, args.current_threshold)  # fmt: skip
+                    differences, knows, learns, args.current_threshold, args.sea)  # fmt: skip
 
 
 if __name__ == "__main__":
