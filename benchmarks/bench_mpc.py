@@ -82,14 +82,13 @@ import numpy as np
 from uv_casadi import build_model
 from uv_casadi.closedloop import DEFAULT_DISTURBANCE
 from uv_casadi.control import (
-    DEFAULT_CURRENT_THRESHOLD,
     DEFAULT_WEIGHTS,
-    LEARNT_CURRENT_THRESHOLD,
     Mismatch,
     NonlinearMPC,
     Reference,
     allowed_pose,
     closed_loop,
+    current_threshold_for,
     default_estimator,
     draw_plant,
     mismatch_params,
@@ -292,10 +291,11 @@ def estimator_for(
 def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = False,
                 current_speed: float = 0.3, differences: tuple[str, ...] = DIFFERENCES,
                 knows: tuple[str, ...] = (), learns: tuple[str, ...] = (),
-                threshold: float = DEFAULT_CURRENT_THRESHOLD,
-                sea: bool = False) -> None:  # fmt: skip
+                threshold: float | None = None, sea: bool = False) -> None:  # fmt: skip
     tol = (0.05, 1.0) if sensors == "perfect" else (0.2, 3.0)
     disturbance = DEFAULT_DISTURBANCE if sea else CALM
+    if threshold is None:  # the estimator's (current_threshold_for): the plants' alike
+        threshold = current_threshold_for(learning_estimator(model, learns) if learns else None)
     rows = []
     taus: list[float] = []
     factor_errors: list[list[float]] = []
@@ -440,10 +440,8 @@ def main() -> None:
         ap.error(f"--estimator-learns: expected numbers and/or lag, got {args.estimator_learns}")
     if args.estimator_learns_lag and "lag" not in learns:
         learns += ("lag",)
-    if args.current_threshold is None:  # the learning filter's spread is honest
-        learnt = "numbers" in learns and "lag" in learns
-        args.current_threshold = LEARNT_CURRENT_THRESHOLD if learnt else DEFAULT_CURRENT_THRESHOLD
-    if not (math.isfinite(args.current_threshold) and args.current_threshold >= 0):
+    given = args.current_threshold
+    if given is not None and not (math.isfinite(given) and given >= 0):
         ap.error("--current-threshold: expected a finite speed >= 0 (m/s), got "
                  f"{args.current_threshold}")  # fmt: skip
     if args.current_speed < 0:

@@ -183,13 +183,12 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """
     from ..closedloop import Plant
     from ..control import (
-        DEFAULT_CURRENT_THRESHOLD,
-        LEARNT_CURRENT_THRESHOLD,
         MpcOptions,
         NonlinearMPC,
         Reference,
         TrackingLQR,
         closed_loop,
+        current_threshold_for,
         default_estimator,
         mismatch_params,
     )
@@ -262,17 +261,19 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         if not plan.success:
             raise RequestNotMetError(plan.message, heading="no plan to track", status="failed")
         plan_cost = plan.cost
+    estimator = None
+    if args.estimate_lag or args.estimate_numbers:
+        estimator = default_estimator(
+            model, estimate_thrust_lag=bool(args.estimate_lag),
+            estimate_params=mismatch_params(model) if args.estimate_numbers else None,
+        )  # fmt: skip
     threshold = args.current_threshold
-    if threshold is None:  # the learning estimator's spread is honest: its sd decide
-        learns = args.estimate_lag and args.estimate_numbers
-        threshold = LEARNT_CURRENT_THRESHOLD if learns else DEFAULT_CURRENT_THRESHOLD
+    if threshold is None:  # the estimator's (a given one is checked at the start)
+        threshold = current_threshold_for(estimator)
     try:
         reference = Reference.track(plan, current_threshold=threshold)
     except InputError as exc:
-        raise usage_error(
-            exc, {"plan": "--plan-file", "current_threshold": "--current-threshold"},
-            fallback="--plan-file",
-        ) from None  # fmt: skip
+        raise usage_error(exc, {"plan": "--plan-file"}, fallback="--plan-file") from None
     options = MpcOptions(
         horizon=args.horizon, intervals=args.intervals,
         method="rti" if method == "lqr" else method, max_iterations=args.max_iterations,
@@ -284,12 +285,6 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         controller = TrackingLQR(model, reference, period=args.period, options=options)
     else:
         controller = NonlinearMPC(model, reference, options)
-    estimator = None
-    if args.estimate_lag or args.estimate_numbers:
-        estimator = default_estimator(
-            model, estimate_thrust_lag=bool(args.estimate_lag),
-            estimate_params=mismatch_params(model) if args.estimate_numbers else None,
-        )  # fmt: skip
     result = closed_loop(
         controller, plant, sensors=args.sensors, estimator=estimator, t_final=args.t_final,
         period=args.period, seed=args.seed, progress=_progress(args.quiet),

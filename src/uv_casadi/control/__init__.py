@@ -20,6 +20,7 @@ from .loop import (
     ControlResult,
     attitude_error,
     closed_loop,
+    current_threshold_for,
     default_estimator,
     mismatch_params,
 )
@@ -56,6 +57,7 @@ __all__ = [
     "allowed_pose",
     "attitude_error",
     "closed_loop",
+    "current_threshold_for",
     "default_estimator",
     "draw_plant",
     "heading_into_current",

@@ -27,7 +27,7 @@ from ..model.kinematics import rotation_matrices
 from ..model.vehicle import VehicleModel
 from ..validation import check_instance, check_state
 from .mpc import MpcStep, NonlinearMPC
-from .reference import Reference
+from .reference import DEFAULT_CURRENT_THRESHOLD, LEARNT_CURRENT_THRESHOLD, Reference
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -41,6 +41,7 @@ __all__ = [
     "Controller",
     "attitude_error",
     "closed_loop",
+    "current_threshold_for",
     "default_estimator",
     "mismatch_params",
 ]
@@ -108,6 +109,24 @@ def mismatch_params(model: VehicleModel | None = None) -> dict[str, float]:
         p = np.asarray(model.p, dtype=float)
         out = {name: sd for name, sd in out.items() if np.any(p[layout.indices([name])] != 0.0)}
     return out
+
+
+def current_threshold_for(estimator: ExtendedKalmanFilter | None) -> float:
+    """The held heading's threshold (m/s) for the estimator a controller is run with.
+
+    :data:`~uv_casadi.control.LEARNT_CURRENT_THRESHOLD` for a filter that learns the thrust
+    lag and every number :func:`mismatch_params` names for its model (its spread of the
+    current then covers the model's errors); :data:`~uv_casadi.control.DEFAULT_CURRENT_THRESHOLD`
+    otherwise, ``None`` (:func:`closed_loop`'s default estimator) included.
+    """
+    if estimator is None:
+        return DEFAULT_CURRENT_THRESHOLD
+    check_instance("estimator", estimator, ExtendedKalmanFilter)
+    learnt = estimator.estimate_params or {}
+    learns_all = set(mismatch_params(estimator.model)) <= set(learnt)
+    return LEARNT_CURRENT_THRESHOLD if estimator.estimate_thrust_lag and learns_all else (
+        DEFAULT_CURRENT_THRESHOLD
+    )  # fmt: skip
 
 
 class Controller(Protocol):

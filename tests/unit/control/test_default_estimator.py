@@ -82,6 +82,40 @@ def test_closed_loop_hands_the_estimated_numbers_to_the_nmpc_for_the_run_only() 
     assert seen == []
 
 
+def test_current_threshold_for_trusts_only_the_filter_that_learns_lag_and_numbers() -> None:
+    """LEARNT_CURRENT_THRESHOLD for a filter learning the lag and every number of
+    mismatch_params (more is allowed); DEFAULT_CURRENT_THRESHOLD for the plain one, for one
+    learning only the lag or only some numbers, and for none."""
+    from uv_casadi.control import (
+        DEFAULT_CURRENT_THRESHOLD,
+        LEARNT_CURRENT_THRESHOLD,
+        current_threshold_for,
+        default_estimator,
+        mismatch_params,
+    )
+
+    model = build_model(terms="full")
+    every = mismatch_params(model)
+    some = dict(list(every.items())[:3])
+    cases = [
+        (None, DEFAULT_CURRENT_THRESHOLD),
+        (default_estimator(model), DEFAULT_CURRENT_THRESHOLD),
+        (default_estimator(model, estimate_thrust_lag=True), DEFAULT_CURRENT_THRESHOLD),
+        (default_estimator(model, estimate_params=every), DEFAULT_CURRENT_THRESHOLD),
+        (default_estimator(model, estimate_thrust_lag=True, estimate_params=some),
+         DEFAULT_CURRENT_THRESHOLD),
+        (default_estimator(model, estimate_thrust_lag=True, estimate_params=every),
+         LEARNT_CURRENT_THRESHOLD),
+        (default_estimator(model, estimate_thrust_lag=True,
+                           estimate_params={**every, "hydrodynamics.added_mass": 0.3}),
+         LEARNT_CURRENT_THRESHOLD),
+    ]  # fmt: skip
+    for estimator, want in cases:
+        assert current_threshold_for(estimator) == want
+    with pytest.raises(InputError, match="estimator"):
+        current_threshold_for("ekf")  # type: ignore[arg-type]
+
+
 def test_mismatch_params_leaves_out_what_is_zero_in_the_model() -> None:
     """The paper's vehicle: all ten numbers; REMUS 100 (its CB at the origin, its CG below):
     the CB's height left out (0: no factor moves it), one gain per thruster kept, and the
