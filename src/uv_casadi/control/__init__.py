@@ -13,6 +13,8 @@ from __future__ import annotations
 from .figures import plot_control
 from .loop import (
     KNOWN_START_STD,
+    LEARNT_CURRENT_NOISE,
+    LEARNT_MODEL_ERROR,
     MISMATCH_MODEL_ERROR,
     MISMATCH_MODEL_ERROR_TIME,
     MISMATCH_PROCESS_NOISE,
@@ -42,7 +44,9 @@ __all__ = [
     "DEFAULT_TURN_RATE",
     "DEFAULT_WEIGHTS",
     "KNOWN_START_STD",
+    "LEARNT_CURRENT_NOISE",
     "LEARNT_CURRENT_THRESHOLD",
+    "LEARNT_MODEL_ERROR",
     "MISMATCH_MODEL_ERROR",
     "MISMATCH_MODEL_ERROR_TIME",
     "MISMATCH_PROCESS_NOISE",

@@ -17,7 +17,11 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from ..closedloop.estimator import DEFAULT_PROCESS_NOISE, ExtendedKalmanFilter
+from ..closedloop.estimator import (
+    DEFAULT_CURRENT_NOISE,
+    DEFAULT_PROCESS_NOISE,
+    ExtendedKalmanFilter,
+)
 from ..closedloop.plant import Plant
 from ..closedloop.result import ClosedLoopResult
 from ..closedloop.run import run_closed_loop
@@ -34,6 +38,8 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "KNOWN_START_STD",
+    "LEARNT_CURRENT_NOISE",
+    "LEARNT_MODEL_ERROR",
     "MISMATCH_MODEL_ERROR",
     "MISMATCH_MODEL_ERROR_TIME",
     "MISMATCH_PROCESS_NOISE",
@@ -69,6 +75,26 @@ without thrust and its thrust's are taken to be 20 % off, the spread of
 MISMATCH_MODEL_ERROR_TIME = 3.0
 """``model_error_time`` (s) of :func:`closed_loop`'s default estimator: how long its
 model's error stays the same (a few seconds of a manoeuvre)."""
+
+LEARNT_MODEL_ERROR: tuple[float, float] = (0.05, 0.2)
+"""``model_error`` of :func:`default_estimator` for a filter that learns the vehicle (the
+thrust lag and every number :func:`mismatch_params` names): the numbers of its forces
+without thrust are in its states, so what is left of their error is the learnt numbers'
+own, taken as 5 % where :data:`MISMATCH_MODEL_ERROR` takes 20 %; its thrust's stays 20 %
+(the delivered thrust is learnt through a lag it learns as it goes, and at 5 % the filter of
+notebook 07, default sensors in a 0.21 m/s current, grew sure of the wrong numbers in the
+transit and ended with its current 21 mm/s off, against 1 mm/s at 20 %).  With 20 % for both
+(before), the noise it added at rest kept the current's spread near 10 mm/s whatever it had
+learnt (its error was 1 mm/s), so a current of 0.013-0.02 m/s never lay three standard
+deviations from still water and the hull was held sideways to it (``docs/mpc.md``)."""
+
+LEARNT_CURRENT_NOISE = 0.0005
+"""``current_noise`` (m/s/sqrt(s)) of :func:`default_estimator` for a filter that learns
+the vehicle: 0.01 m/s in 400 s, a quarter of
+:data:`~uv_casadi.closedloop.DEFAULT_CURRENT_NOISE`.  A filter that does not learn the
+vehicle explains its model's error by its current, an error that changes with the
+manoeuvre, so its current must be free to move quickly; one that learns it keeps the
+current for the water alone, which changes slowly, and may average it for longer."""
 
 
 def mismatch_params(model: VehicleModel | None = None) -> dict[str, float]:
@@ -122,11 +148,21 @@ def current_threshold_for(estimator: ExtendedKalmanFilter | None) -> float:
     if estimator is None:
         return DEFAULT_CURRENT_THRESHOLD
     check_instance("estimator", estimator, ExtendedKalmanFilter)
-    learnt = estimator.estimate_params or {}
-    learns_all = set(mismatch_params(estimator.model)) <= set(learnt)
-    return LEARNT_CURRENT_THRESHOLD if estimator.estimate_thrust_lag and learns_all else (
-        DEFAULT_CURRENT_THRESHOLD
-    )  # fmt: skip
+    learns = _learns_the_vehicle(
+        estimator.model, estimator.estimate_thrust_lag, estimator.estimate_params
+    )
+    return LEARNT_CURRENT_THRESHOLD if learns else DEFAULT_CURRENT_THRESHOLD
+
+
+def _learns_the_vehicle(
+    model: VehicleModel, estimate_thrust_lag: Any, estimate_params: Any
+) -> bool:
+    """Whether a filter learns the thrust lag and every number :func:`mismatch_params`
+    names for ``model``: what :func:`current_threshold_for` and :func:`default_estimator`'s
+    tuning ask of "an estimator that learns the vehicle"."""
+    if not estimate_thrust_lag or not estimate_params:
+        return False
+    return set(mismatch_params(model)) <= set(estimate_params)
 
 
 class Controller(Protocol):
@@ -379,6 +415,8 @@ def default_estimator(
     thrust_time_constant: float | None = None,
     estimate_thrust_lag: bool = False,
     estimate_params: dict[str, float] | None = None,
+    model_error: Any = None,
+    current_noise: float | None = None,
     compiled: bool | None = None,
 ) -> ExtendedKalmanFilter:
     """:func:`closed_loop`'s estimator: an EKF on the controller's model, for a plant unlike it.
@@ -389,6 +427,14 @@ def default_estimator(
     model's error (:data:`MISMATCH_MODEL_ERROR`, :data:`MISMATCH_MODEL_ERROR_TIME`):
     loose where the model's forces are large, trusted at rest, where the
     current is all that is left to tell.
+
+    A filter that learns the vehicle (``estimate_thrust_lag`` and every number
+    of :func:`mismatch_params` in ``estimate_params``) has its model's errors in
+    its states: it is tuned by default with what is left of them
+    (:data:`LEARNT_MODEL_ERROR`: 5 % of the forces without thrust where the
+    others take 20 %, the thrust's 20 % as theirs) and a current
+    that moves four times more slowly (:data:`LEARNT_CURRENT_NOISE`), so its
+    spread of the current shrinks at rest to what it knows.
 
     Parameters
     ----------
@@ -408,6 +454,15 @@ def default_estimator(
         Numbers of the vehicle to estimate online as factors on the model's
         (default ``None``), as :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`;
         :func:`mismatch_params` gives those a drawn plant differs by.
+    model_error : (float, float) or None, optional
+        As :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`; default
+        :data:`LEARNT_MODEL_ERROR` for a filter that learns the vehicle,
+        :data:`MISMATCH_MODEL_ERROR` otherwise.
+    current_noise : float or None, optional
+        Random walk of each current component (m/s/sqrt(s)), as
+        :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`; default
+        :data:`LEARNT_CURRENT_NOISE` for a filter that learns the vehicle,
+        :data:`~uv_casadi.closedloop.DEFAULT_CURRENT_NOISE` otherwise.
     compiled : bool or None, optional
         As :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`.
 
@@ -418,12 +473,17 @@ def default_estimator(
     """
     check_instance("model", model, VehicleModel, "build one with build_model")
     start = np.zeros(12) if x0 is None else check_state("x0", x0)
+    learns = _learns_the_vehicle(model, estimate_thrust_lag, estimate_params)
+    if model_error is None:
+        model_error = LEARNT_MODEL_ERROR if learns else MISMATCH_MODEL_ERROR
+    if current_noise is None:
+        current_noise = LEARNT_CURRENT_NOISE if learns else DEFAULT_CURRENT_NOISE
     return ExtendedKalmanFilter(
         model, estimate0=start, initial_std=KNOWN_START_STD,
-        process_noise=DEFAULT_PROCESS_NOISE, model_error=MISMATCH_MODEL_ERROR,
+        process_noise=DEFAULT_PROCESS_NOISE, model_error=model_error,
         model_error_time=MISMATCH_MODEL_ERROR_TIME, thrust_time_constant=thrust_time_constant,
         estimate_thrust_lag=estimate_thrust_lag, estimate_params=estimate_params,
-        compiled=compiled,
+        current_noise=current_noise, compiled=compiled,
     )  # fmt: skip
 
 

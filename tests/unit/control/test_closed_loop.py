@@ -280,6 +280,66 @@ def test_the_learning_estimator_s_threshold_turns_the_hull_into_a_weak_current(
     assert math.degrees(att) < 1.5
 
 
+def test_the_learning_filter_s_tuning_faces_a_13_mm_per_s_current(model: VehicleModel) -> None:
+    """The Monte Carlo's plant 16 (a 0.0133 m/s current), the 10 s plan, perfect sensors, the
+    estimator learning the numbers and the lag.  Tuned as the filter that learns nothing
+    (``model_error`` 20 %, ``current_noise`` 0.002 m/s/sqrt(s)) its current ends 1.0 mm/s
+    off with a spread of 14 and 11 mm/s: the current lies 1.2 standard deviations from
+    still water, the hull keeps the target's heading, sideways to the water, and drifts
+    0.12 m.  Tuned as one that learns the vehicle (LEARNT_MODEL_ERROR, LEARNT_CURRENT_NOISE,
+    ``default_estimator``'s own) its spread shrinks to 3 mm/s (the current 4.3 of them from
+    still water) and still covers its error (0.09 mm/s); the hull turns into the water and
+    holds within 0.05 m (0.018 m) and 1.5 deg (1.19 deg: the issue's 1 deg is not met) of
+    the pose it allows."""
+    from uv_casadi.closedloop import DEFAULT_CURRENT_NOISE
+    from uv_casadi.control import (
+        LEARNT_CURRENT_NOISE,
+        LEARNT_CURRENT_THRESHOLD,
+        LEARNT_MODEL_ERROR,
+        MISMATCH_MODEL_ERROR,
+        default_estimator,
+        mismatch_params,
+    )
+
+    plan = Planner(model, intervals=100, t_final=10.0).solve(TARGET)
+    assert plan.success
+    plant, drawn = draw_plant(model.params, 16, Mismatch(current_speed=0.3), disturbance=CALM)
+    current = np.asarray(drawn["current"], dtype=float)
+    speed = math.hypot(current[0], current[1])
+    assert speed == pytest.approx(0.0133, abs=5e-5)
+    allowed = allowed_pose(TARGET, current)
+    runs = {}
+    for tuning in ("learnt", "as if learning nothing"):
+        extra = (
+            {}
+            if tuning == "learnt"
+            else {"model_error": MISMATCH_MODEL_ERROR, "current_noise": DEFAULT_CURRENT_NOISE}
+        )
+        ekf = default_estimator(model, estimate_thrust_lag=True,
+                                estimate_params=mismatch_params(), **extra)  # fmt: skip
+        if tuning == "learnt":
+            assert tuple(ekf.model_error) == LEARNT_MODEL_ERROR
+            assert ekf.current_noise == LEARNT_CURRENT_NOISE
+        mpc = NonlinearMPC(model, Reference.track(plan, current_threshold=LEARNT_CURRENT_THRESHOLD))
+        runs[tuning] = closed_loop(mpc, plant, sensors="perfect", estimator=ekf, t_final=40.0,
+                                   seed=16)  # fmt: skip
+    for tuning, run in runs.items():
+        error = np.hypot(*(run.estimate[-1, 12:14] - current[:2]))
+        sd = np.sqrt(np.diag(run.covariance[-1])[12:14])
+        assert error < 0.002, tuning  # both estimates are good ...
+        assert error < 3 * float(np.hypot(*sd)), tuning  # ... and within their spread
+        if tuning == "learnt":  # ... but only the learnt tuning's spread says so
+            assert float(np.hypot(*(current[:2] / sd))) > 3.0
+        else:
+            assert float(np.hypot(*(current[:2] / sd))) < 3.0
+    pos_old, att_old = runs["as if learning nothing"].hold_error(30.0, allowed)
+    assert pos_old > 0.1
+    assert math.degrees(att_old) > 45.0  # the target's heading, not the water's
+    pos, att = runs["learnt"].hold_error(30.0, allowed)
+    assert pos < 0.05
+    assert math.degrees(att) < 1.5
+
+
 @pytest.mark.parametrize(("seed", "speed"), [(33, 0.0606), (64, 0.0452), (7, 0.0)])
 def test_the_estimator_that_learns_the_numbers_faces_the_water_the_current_alone_misses(
     model: VehicleModel, seed: int, speed: float

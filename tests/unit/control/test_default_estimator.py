@@ -8,6 +8,7 @@ import pytest
 from uv_casadi import build_model
 from uv_casadi.closedloop import DEFAULT_PROCESS_NOISE, SensorSuite
 from uv_casadi.control import (
+    LEARNT_CURRENT_THRESHOLD,
     MISMATCH_MODEL_ERROR,
     NonlinearMPC,
     Reference,
@@ -114,6 +115,49 @@ def test_current_threshold_for_trusts_only_the_filter_that_learns_lag_and_number
         assert current_threshold_for(estimator) == want
     with pytest.raises(InputError, match="estimator"):
         current_threshold_for("ekf")  # type: ignore[arg-type]
+
+
+def test_default_estimator_tunes_the_filter_that_learns_the_vehicle_by_what_is_left() -> None:
+    """The same rule as the threshold's: a filter learning the lag and every number of
+    mismatch_params gets LEARNT_MODEL_ERROR (5 % of the forces without thrust, 20 % of
+    the thrust's) and LEARNT_CURRENT_NOISE (a quarter of the
+    default); any other keeps MISMATCH_MODEL_ERROR and DEFAULT_CURRENT_NOISE; a value given
+    is kept either way, and a bad one is named when the filter starts."""
+    from uv_casadi.closedloop import DEFAULT_CURRENT_NOISE
+    from uv_casadi.control import (
+        LEARNT_CURRENT_NOISE,
+        LEARNT_MODEL_ERROR,
+        current_threshold_for,
+        mismatch_params,
+    )
+
+    model = build_model(terms="full")
+    every = mismatch_params(model)
+    assert LEARNT_MODEL_ERROR == (0.05, 0.2)
+    assert np.isclose(4 * LEARNT_CURRENT_NOISE, DEFAULT_CURRENT_NOISE)
+    filters = [
+        default_estimator(model),
+        default_estimator(model, estimate_thrust_lag=True),
+        default_estimator(model, estimate_params=every),
+        default_estimator(model, estimate_thrust_lag=True,
+                          estimate_params=dict(list(every.items())[:3])),
+        default_estimator(model, estimate_thrust_lag=True, estimate_params=every),
+    ]  # fmt: skip
+    for ekf in filters:
+        learns = current_threshold_for(ekf) == LEARNT_CURRENT_THRESHOLD
+        assert learns == (ekf is filters[-1])
+        assert tuple(ekf.model_error) == (LEARNT_MODEL_ERROR if learns else MISMATCH_MODEL_ERROR)
+        assert ekf.current_noise == (LEARNT_CURRENT_NOISE if learns else DEFAULT_CURRENT_NOISE)
+    mine = default_estimator(model, estimate_thrust_lag=True, estimate_params=every,
+                             model_error=(0.3, 0.1), current_noise=0.001)  # fmt: skip
+    assert tuple(mine.model_error) == (0.3, 0.1) and mine.current_noise == 0.001
+    plain = default_estimator(model, model_error=(0.01, 0.01), current_noise=0.0)
+    assert tuple(plain.model_error) == (0.01, 0.01) and plain.current_noise == 0.0
+    for bad, name in (({"current_noise": -1.0}, "current_noise"),
+                      ({"model_error": (0.1,)}, "model_error")):  # fmt: skip
+        with pytest.raises(InputError) as err:
+            default_estimator(model, **bad).start(0.0, sensors=SensorSuite.perfect())  # type: ignore[arg-type]
+        assert err.value.argument == name
 
 
 def test_mismatch_params_leaves_out_what_is_zero_in_the_model() -> None:
