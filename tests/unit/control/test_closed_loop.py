@@ -316,7 +316,7 @@ def test_the_learning_filter_s_tuning_faces_a_13_mm_per_s_current(model: Vehicle
             else {"model_error": MISMATCH_MODEL_ERROR, "current_noise": DEFAULT_CURRENT_NOISE}
         )
         ekf = default_estimator(model, estimate_thrust_lag=True,
-                                estimate_params=mismatch_params(), **extra)  # fmt: skip
+                                estimate_params=mismatch_params(), **extra)  # type: ignore[arg-type]  # fmt: skip
         if tuning == "learnt":
             assert tuple(ekf.model_error) == LEARNT_MODEL_ERROR
             assert ekf.current_noise == LEARNT_CURRENT_NOISE

@@ -156,7 +156,7 @@ def test_default_estimator_tunes_the_filter_that_learns_the_vehicle_by_what_is_l
     for bad, name in (({"current_noise": -1.0}, "current_noise"),
                       ({"model_error": (0.1,)}, "model_error")):  # fmt: skip
         with pytest.raises(InputError) as err:
-            default_estimator(model, **bad).start(0.0, sensors=SensorSuite.perfect())  # type: ignore[arg-type]
+            default_estimator(model, **bad).start(0.0, sensors=SensorSuite.perfect())
         assert err.value.argument == name
 
 
