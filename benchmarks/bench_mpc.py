@@ -61,7 +61,9 @@ Monte Carlo alone; ``--plan-time S``: the Monte Carlo's plan, 10 s by default;
 ``--estimator-learns`` as above; ``--current-threshold S``: the held heading's speed
 threshold, default ``DEFAULT_CURRENT_THRESHOLD``, ``LEARNT_CURRENT_THRESHOLD`` with
 ``--estimator-learns numbers,lag``; ``--sea``: the plants with the default random
-disturbance the estimator assumes, calm otherwise).
+disturbance the estimator assumes, calm otherwise; ``--attitude-scale K``: the
+controller's attitude weights ``DEFAULT_WEIGHTS["attitude"]`` times K, the position's
+kept, to measure how the hold trades one against the other).
 One BLAS thread: the controller's matrices are small, and a second thread
 only contends with the plant on a 2-core machine.
 """
@@ -291,8 +293,10 @@ def estimator_for(
 def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = False,
                 current_speed: float = 0.3, differences: tuple[str, ...] = DIFFERENCES,
                 knows: tuple[str, ...] = (), learns: tuple[str, ...] = (),
-                threshold: float | None = None, sea: bool = False) -> None:  # fmt: skip
+                threshold: float | None = None, sea: bool = False,
+                attitude_scale: float = 1.0) -> None:  # fmt: skip
     tol = (0.05, 1.0) if sensors == "perfect" else (0.2, 3.0)
+    weights = {"attitude": tuple(attitude_scale * w for w in DEFAULT_WEIGHTS["attitude"])}
     disturbance = DEFAULT_DISTURBANCE if sea else CALM
     if threshold is None:  # the estimator's (current_threshold_for): the plants' alike
         threshold = current_threshold_for(learning_estimator(model, learns) if learns else None)
@@ -305,7 +309,7 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
         plant, drawn = draw_plant(model.params, i, mismatch, disturbance=disturbance)
         current = np.asarray(drawn["current"], dtype=float)
         ref = Reference.track(plan, current_threshold=0.0 if oracle else threshold)
-        mpc: Any = NonlinearMPC(model, ref)
+        mpc: Any = NonlinearMPC(model, ref, weights=weights)
         if oracle:
             mpc = KnownCurrent(mpc, current)
         ekf = estimator_for(model, plant, knows, learns) if knows or learns else None
@@ -338,6 +342,8 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
     diffs = ", ".join(differences) if differences else "none"
     if sea:
         diffs += ", the plant's random disturbance (DEFAULT_DISTURBANCE, the estimator's own)"
+    if attitude_scale != 1.0:
+        diffs += f"; the controller's attitude weights x {attitude_scale:g}"
     print(f"\nMonte Carlo, {runs} plants, sensors {sensors}, {who}, currents up to "
           f"{current_speed:g} m/s, the plant's differences from the model: {diffs}, "
           f"{time.perf_counter() - wall0:.0f} s:")  # fmt: skip
@@ -351,6 +357,9 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
         f"  worst position {arr[:, 2].max():.3f} m (run {int(arr[arr[:, 2].argmax(), 0])}), "
         f"worst attitude {arr[:, 3].max():.2f} deg (run {int(arr[arr[:, 3].argmax(), 0])})"
     )
+    print(f"  median position {np.median(arr[:, 2]):.3f} m (90th percentile "
+          f"{np.percentile(arr[:, 2], 90):.3f}), median attitude {np.median(arr[:, 3]):.2f} deg "
+          f"(90th percentile {np.percentile(arr[:, 3], 90):.2f})")  # fmt: skip
     if current_speed == 0:
         print(f"  still water: the estimated current ends at a median "
               f"{1e3 * np.median(arr[:, 6]):.1f} mm/s (largest {1e3 * arr[:, 6].max():.1f}), "
@@ -418,6 +427,10 @@ def main() -> None:
                     help="the held heading's speed threshold (m/s) of the Monte Carlo's "
                          "controller (default DEFAULT_CURRENT_THRESHOLD; "
                          "LEARNT_CURRENT_THRESHOLD learning numbers,lag)")  # fmt: skip
+    ap.add_argument("--attitude-scale", type=float, default=1.0,
+                    help="the Monte Carlo's controller with its attitude weights "
+                         "(DEFAULT_WEIGHTS) times this factor, the position's kept "
+                         "(default 1)")  # fmt: skip
     ap.add_argument("--plan-time", type=float, default=10.0,
                     help="length (s) of the Monte Carlo's plan to the target (default 10; "
                          "the speed rows always track the 20 s plan)")  # fmt: skip
@@ -444,6 +457,8 @@ def main() -> None:
     if given is not None and not (math.isfinite(given) and given >= 0):
         ap.error("--current-threshold: expected a finite speed >= 0 (m/s), got "
                  f"{args.current_threshold}")  # fmt: skip
+    if not (math.isfinite(args.attitude_scale) and args.attitude_scale > 0):
+        ap.error(f"--attitude-scale: expected a finite factor > 0, got {args.attitude_scale}")
     if args.current_speed < 0:
         ap.error(f"--current-speed: expected a speed >= 0 (m/s), got {args.current_speed}")
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
@@ -506,7 +521,8 @@ def main() -> None:
         mc_plan = Planner(model, intervals=100, t_final=args.plan_time).solve(TARGET)
         print(f"\nMonte Carlo plan: {args.plan_time:g} s to the target, 100 intervals")
         monte_carlo(model, mc_plan, runs, args.sensors, args.oracle, args.current_speed,
-                    differences, knows, learns, args.current_threshold, args.sea)  # fmt: skip
+                    differences, knows, learns, args.current_threshold, args.sea,
+                    args.attitude_scale)  # fmt: skip
 
 
 if __name__ == "__main__":
