@@ -120,7 +120,8 @@ def add_flags(cmd: Any) -> None:
                help="the estimator learns the plant's drag, added mass, lift, CB height and "
                     "thruster gains as it goes (factors on the controller's, "
                     "mismatch_params()), and the NMPC takes them too (not --method "
-                    "lqr)")  # fmt: skip
+                    "lqr); with --estimate-lag, the filter is tuned as one that learns the "
+                    "vehicle (LEARNT_MODEL_ERROR, LEARNT_CURRENT_NOISE)")  # fmt: skip
     cmd.value("--current-threshold", type=float,
               help="current speed (m/s) from which the held heading faces into the estimated "
                    "current (once it is also three standard deviations from still water; not "
@@ -307,7 +308,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     }  # fmt: skip
     record = sidecar_record(
         argv, model, controller=controller.describe(), plant=result.meta.get("plant"),
-        target=target.tolist(), result=summary,
+        estimator=result.meta.get("estimator"), target=target.tolist(), result=summary,
     )  # fmt: skip
     written = []
     if args.out:

@@ -12,6 +12,7 @@ reported, never silent.
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -81,12 +82,12 @@ LEARNT_MODEL_ERROR: tuple[float, float] = (0.05, 0.2)
 thrust lag and every number :func:`mismatch_params` names): the numbers of its forces
 without thrust are in its states, so what is left of their error is the learnt numbers'
 own, taken as 5 % where :data:`MISMATCH_MODEL_ERROR` takes 20 %; its thrust's stays 20 %
-(the delivered thrust is learnt through a lag it learns as it goes, and at 5 % the filter of
+(the delivered thrust is learnt through a lag it learns as it goes: at 5 % the filter of
 notebook 07, default sensors in a 0.21 m/s current, grew sure of the wrong numbers in the
-transit and ended with its current 21 mm/s off, against 1 mm/s at 20 %).  With 20 % for both
-(before), the noise it added at rest kept the current's spread near 10 mm/s whatever it had
-learnt (its error was 1 mm/s), so a current of 0.013-0.02 m/s never lay three standard
-deviations from still water and the hull was held sideways to it (``docs/mpc.md``)."""
+transit and ended with its current 21 mm/s off, against 1 mm/s at 20 %; a throw-away run).
+With :data:`LEARNT_CURRENT_NOISE` it sets the current's spread at rest (about ``sqrt(q a /
+k)`` for a random walk ``q`` seen through an acceleration noise ``a`` on a damping rate
+``k``); see there."""
 
 LEARNT_CURRENT_NOISE = 0.0005
 """``current_noise`` (m/s/sqrt(s)) of :func:`default_estimator` for a filter that learns
@@ -94,7 +95,14 @@ the vehicle: 0.01 m/s in 400 s, a quarter of
 :data:`~uv_casadi.closedloop.DEFAULT_CURRENT_NOISE`.  A filter that does not learn the
 vehicle explains its model's error by its current, an error that changes with the
 manoeuvre, so its current must be free to move quickly; one that learns it keeps the
-current for the water alone, which changes slowly, and may average it for longer."""
+current for the water alone, which changes slowly, and may average it for longer.
+
+Tuned as the others (0.002 and 20 % of both parts), the learning filter's current kept a
+spread of 11-14 mm/s at rest on the Monte Carlo's plant 16 while its error was 1 mm/s, so its
+0.013 m/s current lay 1.2 standard deviations from still water and the hull was held
+sideways to it (0.12 m off).  This noise alone brings the spread to 5.5-9 mm/s, the model
+error alone to 11-13; the two together to 3 mm/s, and the hull faces the water
+(``tests/unit/control/test_closed_loop.py``, ``docs/mpc.md``)."""
 
 
 def mismatch_params(model: VehicleModel | None = None) -> dict[str, float]:
@@ -160,9 +168,9 @@ def _learns_the_vehicle(
     """Whether a filter learns the thrust lag and every number :func:`mismatch_params`
     names for ``model``: what :func:`current_threshold_for` and :func:`default_estimator`'s
     tuning ask of "an estimator that learns the vehicle"."""
-    if not estimate_thrust_lag or not estimate_params:
-        return False
-    return set(mismatch_params(model)) <= set(estimate_params)
+    if estimate_thrust_lag is not True or not isinstance(estimate_params, Mapping):
+        return False  # anything else is not learning (the filter names a bad one at start)
+    return bool(estimate_params) and set(mismatch_params(model)) <= set(estimate_params)
 
 
 class Controller(Protocol):
@@ -415,7 +423,7 @@ def default_estimator(
     thrust_time_constant: float | None = None,
     estimate_thrust_lag: bool = False,
     estimate_params: dict[str, float] | None = None,
-    model_error: Any = None,
+    model_error: tuple[float, float] | None = None,
     current_noise: float | None = None,
     compiled: bool | None = None,
 ) -> ExtendedKalmanFilter:
@@ -455,9 +463,11 @@ def default_estimator(
         (default ``None``), as :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`;
         :func:`mismatch_params` gives those a drawn plant differs by.
     model_error : (float, float) or None, optional
-        As :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`; default
-        :data:`LEARNT_MODEL_ERROR` for a filter that learns the vehicle,
-        :data:`MISMATCH_MODEL_ERROR` otherwise.
+        Relative errors of the model's accelerations without thrust and of its
+        thrust's, as :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`;
+        ``None`` (default): :data:`LEARNT_MODEL_ERROR` for a filter that learns
+        the vehicle, :data:`MISMATCH_MODEL_ERROR` otherwise (``(0, 0)`` gives
+        the constant process noise alone, which the filter's own ``None`` means).
     current_noise : float or None, optional
         Random walk of each current component (m/s/sqrt(s)), as
         :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`; default

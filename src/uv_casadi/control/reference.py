@@ -54,9 +54,11 @@ estimate_params=mismatch_params(model))``): its model's errors are in its states
 spread is honest and three standard deviations decide.  Its spurious current in still
 water after the transit is at most 3.5 mm/s with perfect sensors and 14.8 with the
 default ones (``bench_mpc.py --skip-speed --estimator-learns numbers,lag --current-speed
-0``, commit 7f4b367, the filter tuned by ``LEARNT_MODEL_ERROR``; 9.7 and 16.7 at 0accd15),
-and none of those 100 plants turns into it; in currents of 0.013-0.04 m/s the hull faces
-into water it would otherwise be pushed sideways by (docs/mpc.md)."""
+0``, commit 7f4b367, the filter tuned by ``LEARNT_MODEL_ERROR`` and
+``LEARNT_CURRENT_NOISE``; 9.7 and 16.7 at 0accd15),
+and none of those 100 plants turns into it; in some currents of 0.013-0.04 m/s (perfect
+sensors) the hull faces into water it would otherwise be pushed sideways by
+(docs/mpc.md)."""
 
 DEFAULT_TURN_RATE = 1.0
 """Rate (rad/s) at which the held heading turns from the plan's last heading to the one

@@ -113,8 +113,17 @@ def test_mpc_learning_both_lowers_the_held_heading_s_threshold(
 ) -> None:
     """With ``--estimate-lag`` and ``--estimate-numbers`` the held heading's threshold is
     LEARNT_CURRENT_THRESHOLD (the filter's spread is honest); ``--current-threshold``
-    overrides either default; the sidecar says which was used."""
-    from uv_casadi.control import DEFAULT_CURRENT_THRESHOLD, LEARNT_CURRENT_THRESHOLD
+    overrides either default; the sidecar says which was used, and the filter's tuning
+    (LEARNT_MODEL_ERROR, LEARNT_CURRENT_NOISE: default_estimator's for a filter that learns
+    the vehicle; the others' with one flag alone)."""
+    from uv_casadi.closedloop import DEFAULT_CURRENT_NOISE
+    from uv_casadi.control import (
+        DEFAULT_CURRENT_THRESHOLD,
+        LEARNT_CURRENT_NOISE,
+        LEARNT_CURRENT_THRESHOLD,
+        LEARNT_MODEL_ERROR,
+        MISMATCH_MODEL_ERROR,
+    )
 
     told = " ".join(run(capsys, "mpc", "--help").out.split())  # the help names the constants
     assert f"default {DEFAULT_CURRENT_THRESHOLD:g} (DEFAULT_CURRENT_THRESHOLD)" in told
@@ -124,9 +133,20 @@ def test_mpc_learning_both_lowers_the_held_heading_s_threshold(
         ran = run(capsys, "mpc", *SHORT, "--estimate-lag", "--estimate-numbers",
                   "--out", str(out), *extra)  # fmt: skip
         assert ran.code == 0, ran.err
-        held = json.loads(Path(f"{out}.json").read_text())["controller"]["held_heading"]
+        side = json.loads(Path(f"{out}.json").read_text())
+        held = side["controller"]["held_heading"]
         assert held["current_threshold"] == want
         assert held["accept_sigmas"] == 3.0 and held["release_sigmas"] == 2.0
+        assert side["estimator"]["model_error"] == list(LEARNT_MODEL_ERROR)
+        assert side["estimator"]["current_noise"] == LEARNT_CURRENT_NOISE
+        assert side["estimator"]["estimate_thrust_lag"] is True
+    out = tmp_path / "lag_alone.csv"
+    ran = run(capsys, "mpc", *SHORT, "--estimate-lag", "--out", str(out))
+    assert ran.code == 0, ran.err
+    side = json.loads(Path(f"{out}.json").read_text())
+    assert side["controller"]["held_heading"]["current_threshold"] == DEFAULT_CURRENT_THRESHOLD
+    assert side["estimator"]["model_error"] == list(MISMATCH_MODEL_ERROR)
+    assert side["estimator"]["current_noise"] == DEFAULT_CURRENT_NOISE
 
 
 def test_mpc_method_lqr_runs_the_baseline_and_judges_it_on_the_pose_it_holds(

@@ -254,10 +254,11 @@ def test_the_learning_estimator_s_threshold_turns_the_hull_into_a_weak_current(
 ) -> None:
     """The Monte Carlo's plant 8 (a 0.032 m/s current), the 10 s plan, perfect sensors, the
     estimator learning the numbers and the lag.  Its estimate ends within 1.5 mm/s of the
-    water, but under the default threshold (0.04 m/s) the held heading stays the target's
-    and the water pushes the hull 0.36 m off; with LEARNT_CURRENT_THRESHOLD (0.01 m/s) the
-    estimate's three standard deviations decide, the hull turns into the water and holds
-    within 0.05 m (0.040) and 1.5 deg (1.00 deg) of the pose it allows."""
+    water (0.3 mm/s), but under the default threshold (0.04 m/s) the held heading stays the
+    target's and the water pushes the hull 0.37 m off; with LEARNT_CURRENT_THRESHOLD (0.01
+    m/s) the estimate's three standard deviations decide, the hull turns into the water and
+    holds within 0.05 m and 1 deg (0.032 m, 0.55 deg; 0.040 m and 1.00 deg before the filter's
+    own tuning, LEARNT_MODEL_ERROR and LEARNT_CURRENT_NOISE) of the pose it allows."""
     from uv_casadi.control import LEARNT_CURRENT_THRESHOLD, default_estimator, mismatch_params
 
     plan = Planner(model, intervals=100, t_final=10.0).solve(TARGET)
@@ -277,7 +278,7 @@ def test_the_learning_estimator_s_threshold_turns_the_hull_into_a_weak_current(
     assert errors[DEFAULT_CURRENT_THRESHOLD][0] > 0.3  # held sideways to the water
     pos, att = errors[LEARNT_CURRENT_THRESHOLD]
     assert pos < 0.05
-    assert math.degrees(att) < 1.5
+    assert math.degrees(att) < 1.0
 
 
 def test_the_learning_filter_s_tuning_faces_a_13_mm_per_s_current(model: VehicleModel) -> None:
@@ -350,9 +351,10 @@ def test_the_estimator_that_learns_the_numbers_faces_the_water_the_current_alone
     spurious current in still water, under the 0.04 threshold), and the hull faces 2.8 and
     5.5 deg off the water.  Estimating the numbers of :func:`mismatch_params` and the lag
     with the state (the controller taking them too, its held heading's threshold
-    LEARNT_CURRENT_THRESHOLD) the current ends within 1.5 mm/s (0.8 and 1.2 mm/s; 4.6 mm/s
-    in still water), and the pose the water allows holds within the issue's 0.05 m and
-    1 deg (0.49 and 0.33 deg); the CB's height is learnt within 3 % of the plant's."""
+    LEARNT_CURRENT_THRESHOLD, its own tuning) the current ends within 1.5 mm/s (0.3 and
+    0.4 mm/s; 2.0 mm/s in still water), and the pose the water allows holds within the
+    issue's 0.05 m and 1 deg (0.38 and 0.31 deg); the CB's height is learnt within 3 % of the
+    plant's."""
     from uv_casadi.control import LEARNT_CURRENT_THRESHOLD, default_estimator, mismatch_params
 
     plan = Planner(model, intervals=100, t_final=10.0).solve(TARGET)

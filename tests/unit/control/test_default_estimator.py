@@ -148,6 +148,25 @@ def test_default_estimator_tunes_the_filter_that_learns_the_vehicle_by_what_is_l
         assert learns == (ekf is filters[-1])
         assert tuple(ekf.model_error) == (LEARNT_MODEL_ERROR if learns else MISMATCH_MODEL_ERROR)
         assert ekf.current_noise == (LEARNT_CURRENT_NOISE if learns else DEFAULT_CURRENT_NOISE)
+    # the same names with other spreads still learn the vehicle; another vehicle's own set too
+    wider = {**every, "hydrodynamics.added_mass": 0.3}
+    more = default_estimator(model, estimate_thrust_lag=True, estimate_params=wider)
+    assert tuple(more.model_error) == LEARNT_MODEL_ERROR
+    from uv_casadi.model import load_params
+
+    remus = build_model(load_params("remus100"), terms="full")
+    theirs = default_estimator(remus, estimate_thrust_lag=True,
+                               estimate_params=mismatch_params(remus))  # fmt: skip
+    assert theirs.current_noise == LEARNT_CURRENT_NOISE
+    # not learning (empty, not a dict, a lag flag that is not True): the others' tuning, and
+    # the filter, not the tuning rule, names what is wrong when it starts
+    for lag, params, name in ((True, {}, "estimate_params"), (True, 5, "estimate_params"),
+                              (1, every, "estimate_thrust_lag")):  # fmt: skip
+        odd = default_estimator(model, estimate_thrust_lag=lag, estimate_params=params)  # type: ignore[arg-type]
+        assert tuple(odd.model_error) == MISMATCH_MODEL_ERROR
+        with pytest.raises(InputError) as err:
+            odd.start(0.0, sensors=SensorSuite.perfect())
+        assert err.value.argument == name
     mine = default_estimator(model, estimate_thrust_lag=True, estimate_params=every,
                              model_error=(0.3, 0.1), current_noise=0.001)  # fmt: skip
     assert tuple(mine.model_error) == (0.3, 0.1) and mine.current_noise == 0.001
