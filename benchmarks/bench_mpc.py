@@ -44,9 +44,10 @@ known, the ceiling an estimator could reach.  Where the misses come from:
 model (``none``: the current alone; the same seeds, so the same currents);
 ``--estimator-knows numbers,lag`` tells the estimator the plant's numbers
 (drag, added mass, lift, CB height, gains) and its thrust lag;
-``--estimator-learns numbers,lag`` has it estimate the plant's numbers (as factors,
-:func:`uv_casadi.control.mismatch_params`; the controller takes them too) and/or its
-lag as it goes (``--estimator-learns-lag``: the lag alone); ``--current-speed
+``--estimator-learns numbers,lag`` (the default: closed_loop's estimator) has it
+estimate the plant's numbers (as factors, :func:`uv_casadi.control.mismatch_params`; the
+controller takes them too) and/or its lag as it goes (``lag``: the lag alone; ``none``:
+the plain filter, which reads the model's errors as water); ``--current-speed
 0`` draws the plants in still water (the issue's first case, at random).  Per
 band of currents the script prints how far the estimated current ends from the
 true one, beside what facing within the tolerance of the water needs: the
@@ -59,8 +60,8 @@ fewer steps of the plain controller and 10 Monte Carlo runs; ``--runs N``;
 Monte Carlo alone; ``--plan-time S``: the Monte Carlo's plan, 10 s by default;
 ``--current-speed``, ``--differences``, ``--estimator-knows``,
 ``--estimator-learns`` as above; ``--current-threshold S``: the held heading's speed
-threshold, default ``DEFAULT_CURRENT_THRESHOLD``, ``LEARNT_CURRENT_THRESHOLD`` with
-``--estimator-learns numbers,lag``; ``--sea``: the plants with the default random
+threshold, default the estimator's (``LEARNT_CURRENT_THRESHOLD`` learning numbers and lag,
+``DEFAULT_CURRENT_THRESHOLD`` otherwise); ``--sea``: the plants with the default random
 disturbance the estimator assumes, calm otherwise; ``--attitude-scale K``: the
 controller's attitude weights ``DEFAULT_WEIGHTS["attitude"]`` times K, the position's
 kept, to measure how the hold trades one against the other).
@@ -199,10 +200,10 @@ def warm_up(model: Any, plan: Any, period: float) -> float:
     1 s more with each estimator that learns (the lag; the numbers and the lag), whose
     kernels are their own."""
     wall0 = time.perf_counter()
-    for learns in ((), ("lag",), ("numbers", "lag")):
+    for learns in ((), ("lag",), LEARNS):
         mpc = NonlinearMPC(model, Reference.track(plan))
         plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
-        ekf = learning_estimator(model, learns) if learns else None
+        ekf = learning_estimator(model, learns)
         closed_loop(mpc, plant, sensors="perfect", t_final=1.0, seed=1, period=period,
                     estimator=ekf)  # fmt: skip
     return time.perf_counter() - wall0
@@ -210,11 +211,11 @@ def warm_up(model: Any, plan: Any, period: float) -> float:
 
 def time_package(
     model: Any, plan: Any, method: str, t_final: float, period: float = 0.1,
-    learns: tuple[str, ...] = (),
+    learns: tuple[str, ...] = ("numbers", "lag"),
 ) -> dict[str, float]:  # fmt: skip
     mpc = NonlinearMPC(model, Reference.track(plan), method=method)
     plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
-    ekf = learning_estimator(model, learns) if learns else None
+    ekf = learning_estimator(model, learns)
     wall0, cpu0 = time.perf_counter(), time.process_time()
     res = closed_loop(mpc, plant, sensors="perfect", t_final=t_final, seed=1, period=period,
                       estimator=ekf)  # fmt: skip
@@ -238,6 +239,9 @@ class KnownCurrent:
     def control(self, t: float, x_hat: Any, current: Any = None, current_std: Any = None) -> Any:
         return self.inner.control(t, x_hat, self.current, np.zeros(3))
 
+
+LEARNS = ("numbers", "lag")
+"""What the estimator learns by default (``--estimator-learns``): closed_loop's default."""
 
 DIFFERENCES = ("drag", "added_mass", "lift", "cb_height", "thrust_gain", "lag")
 """The plant's differences from the model that ``--differences`` switches (Mismatch's fields)."""
@@ -263,9 +267,9 @@ the drawn ones: (draw_plant's key, the parameter's name)."""
 
 def learning_estimator(model: Any, learns: tuple[str, ...], lag: float | None = None) -> Any:
     """The default estimator of ``model`` told the lag ``lag`` and learning ``learns`` (of
-    ``numbers``, ``lag``)."""
+    ``numbers``, ``lag``; both: closed_loop's default, none: the plain filter)."""
     return default_estimator(
-        model, thrust_time_constant=lag, estimate_thrust_lag="lag" in learns,
+        model, learn=False, thrust_time_constant=lag, estimate_thrust_lag="lag" in learns,
         estimate_params=mismatch_params(model) if "numbers" in learns else None,
     )  # fmt: skip
 
@@ -292,14 +296,14 @@ def estimator_for(
 
 def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = False,
                 current_speed: float = 0.3, differences: tuple[str, ...] = DIFFERENCES,
-                knows: tuple[str, ...] = (), learns: tuple[str, ...] = (),
+                knows: tuple[str, ...] = (), learns: tuple[str, ...] = LEARNS,
                 threshold: float | None = None, sea: bool = False,
                 attitude_scale: float = 1.0) -> None:  # fmt: skip
     tol = (0.05, 1.0) if sensors == "perfect" else (0.2, 3.0)
     weights = {"attitude": tuple(attitude_scale * w for w in DEFAULT_WEIGHTS["attitude"])}
     disturbance = DEFAULT_DISTURBANCE if sea else CALM
     if threshold is None:  # the estimator's (current_threshold_for): the plants' alike
-        threshold = current_threshold_for(learning_estimator(model, learns) if learns else None)
+        threshold = current_threshold_for(learning_estimator(model, learns))
     rows = []
     taus: list[float] = []
     factor_errors: list[list[float]] = []
@@ -312,7 +316,7 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
         mpc: Any = NonlinearMPC(model, ref, weights=weights)
         if oracle:
             mpc = KnownCurrent(mpc, current)
-        ekf = estimator_for(model, plant, knows, learns) if knows or learns else None
+        ekf = estimator_for(model, plant, knows, learns)
         res = closed_loop(mpc, plant, sensors=sensors, t_final=40.0, seed=i, estimator=ekf)
         if "lag" in learns:
             taus.append(res.meta["estimator"]["thrust_time_constant_estimate"])
@@ -416,17 +420,16 @@ def main() -> None:
                     help="what the estimator is told of each plant, comma-separated: numbers "
                          "(its drag, added mass, lift, CB height, gains), lag (its thrust "
                          "time constant); default nothing")  # fmt: skip
-    ap.add_argument("--estimator-learns", default="",
+    ap.add_argument("--estimator-learns", default="numbers,lag",
                     help="what the estimator learns of each plant as it goes, comma-separated: "
                          "numbers (factors on its drag, added mass, lift, CB height and gains, "
                          "mismatch_params(); the controller takes them too), lag (its thrust "
-                         "time constant); default nothing")  # fmt: skip
-    ap.add_argument("--estimator-learns-lag", action="store_true",
-                    help="as --estimator-learns lag")  # fmt: skip
+                         "time constant), or none (the plain filter); default numbers,lag "
+                         "(closed_loop's default estimator)")  # fmt: skip
     ap.add_argument("--current-threshold", type=float,
                     help="the held heading's speed threshold (m/s) of the Monte Carlo's "
-                         "controller (default DEFAULT_CURRENT_THRESHOLD; "
-                         "LEARNT_CURRENT_THRESHOLD learning numbers,lag)")  # fmt: skip
+                         "controller (default the estimator's: LEARNT_CURRENT_THRESHOLD "
+                         "learning numbers,lag, else DEFAULT_CURRENT_THRESHOLD)")  # fmt: skip
     ap.add_argument("--attitude-scale", type=float, default=1.0,
                     help="the Monte Carlo's controller with its attitude weights "
                          "(DEFAULT_WEIGHTS) times this factor, the position's kept "
@@ -448,11 +451,12 @@ def main() -> None:
     knows = tuple(k.strip() for k in args.estimator_knows.split(",") if k.strip())
     if any(k not in ("numbers", "lag") for k in knows):
         ap.error(f"--estimator-knows: expected numbers and/or lag, got {args.estimator_knows}")
-    learns = tuple(k.strip() for k in args.estimator_learns.split(",") if k.strip())
-    if any(k not in ("numbers", "lag") for k in learns):
-        ap.error(f"--estimator-learns: expected numbers and/or lag, got {args.estimator_learns}")
-    if args.estimator_learns_lag and "lag" not in learns:
-        learns += ("lag",)
+    learns = tuple(k.strip() for k in args.estimator_learns.split(","))
+    if learns == ("none",):
+        learns = ()
+    elif any(k not in ("numbers", "lag") for k in learns):
+        ap.error("--estimator-learns: expected numbers and/or lag, or none, got "
+                 f"{args.estimator_learns!r}")  # fmt: skip
     given = args.current_threshold
     if given is not None and not (math.isfinite(given) and given >= 0):
         ap.error("--current-threshold: expected a finite speed >= 0 (m/s), got "
@@ -485,11 +489,11 @@ def main() -> None:
             tag = "" if i == 0 else f" ({period:g} s)"
             for method in ("rti", "sqp"):
                 rows[method + tag] = time_package(model, plan, method, 40.0, period)
-            if i == 0:  # the estimators that learn: 19 and 29 states, 0.05 s steps
+            if i == 0:  # the other estimators: 14 and 19 states (the default's 29)
+                rows["rti, the plain filter"] = time_package(model, plan, "rti", 40.0, period,
+                                                             learns=())  # fmt: skip
                 rows["rti, the lag learnt"] = time_package(model, plan, "rti", 40.0, period,
                                                            learns=("lag",))  # fmt: skip
-                rows["rti, numbers and lag learnt"] = time_package(
-                    model, plan, "rti", 40.0, period, learns=("numbers", "lag"))  # fmt: skip
         rows["plain Opti + IPOPT"] = time_plain(model, plan, steps)
         base = rows["plain Opti + IPOPT"]["median"]
         print(

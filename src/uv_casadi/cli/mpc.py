@@ -64,7 +64,9 @@ FLAGS = {
     "sensors": "--sensors",
     "t_from": "--hold-from",
     "plan": "--plan-file",
-    "estimate_params": "--estimate-numbers",
+    "estimate_params": "--estimator-learns",
+    "estimate_thrust_lag": "--estimator-learns",
+    "learn": "--estimator-learns",
 }
 """The library's keywords -> their flags."""
 
@@ -113,21 +115,20 @@ def add_flags(cmd: Any) -> None:
     cmd.value("--thrust-offset", help="the plant's thruster offsets o1,o2,o3,o4 (N)")
     cmd.value("--thrust-lag", type=float, help="the plant's thrust time constant (s)")
     cmd.value("--sensors", default="default", help="default, perfect or a sensors TOML file")
-    cmd.switch("--estimate-lag",
-               help="the estimator learns the thrusters' time constant as it goes (from a "
-                    "prior of 0.05 s); default: it takes the thrust at once")  # fmt: skip
-    cmd.switch("--estimate-numbers",
-               help="the estimator learns the plant's drag, added mass, lift, CB height and "
-                    "thruster gains as it goes (factors on the controller's, "
-                    "mismatch_params()), and the NMPC takes them too (not --method "
-                    "lqr); with --estimate-lag, the filter is tuned as one that learns the "
-                    "vehicle (LEARNT_MODEL_ERROR, LEARNT_CURRENT_NOISE)")  # fmt: skip
+    cmd.value("--estimator-learns", default="numbers,lag",
+              help="what the estimator learns of the plant as it goes: numbers (its drag, "
+                   "added mass, lift, CB height and thruster gains, as factors on the "
+                   "controller's, mismatch_params(); the NMPC takes them too, not --method "
+                   "lqr) and/or lag (the thrusters' time constant, from a prior of 0.05 s), "
+                   "comma-separated, or none (the plain filter: the controller's numbers, the "
+                   "thrust at once); default numbers,lag, tuned as a filter that learns the "
+                   "vehicle (LEARNT_MODEL_ERROR, LEARNT_CURRENT_NOISE)")  # fmt: skip
     cmd.value("--current-threshold", type=float,
               help="current speed (m/s) from which the held heading faces into the estimated "
                    "current (once it is also three standard deviations from still water; not "
-                   "--method lqr); default 0.04 (DEFAULT_CURRENT_THRESHOLD), 0.01 "
-                   "(LEARNT_CURRENT_THRESHOLD) with --estimate-lag and "
-                   "--estimate-numbers")  # fmt: skip
+                   "--method lqr); default the estimator's: 0.01 (LEARNT_CURRENT_THRESHOLD) "
+                   "for one that learns numbers and lag, else 0.04 "
+                   "(DEFAULT_CURRENT_THRESHOLD)")  # fmt: skip
     cmd.value("--seed", type=int, default=0, help="seeds the plant and the sensors (default 0)")
     cmd.value("--out", help="write the run's CSV (and a .json sidecar)")
     cmd.value("--plot", help="write the figure: .png, .pdf or .svg (and a .json sidecar)")
@@ -150,6 +151,19 @@ def _progress(quiet: bool) -> Any:
         sys.stderr.flush()
 
     return show
+
+
+def _learns(given: str) -> frozenset[str]:
+    """``--estimator-learns``: ``numbers`` and/or ``lag``, or ``none`` (exit 2 otherwise)."""
+    parts = [w.strip() for w in str(given).split(",")]
+    if parts == ["none"]:
+        return frozenset()
+    if not parts or any(w not in ("numbers", "lag") for w in parts):
+        raise UsageError.for_flag(
+            "--estimator-learns",
+            f"expected numbers and/or lag (comma-separated) or none, got {given!r}",
+        )
+    return frozenset(parts)
 
 
 def _read_plan(path: str, n_thrusters: int) -> Any:
@@ -210,6 +224,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if method not in ("rti", "sqp", "lqr"):
         raise UsageError.for_flag("--method", f"must be rti, sqp or lqr, got {method!r}")
     check_outputs([("--out", args.out), ("--plot", args.plot)])
+    learns = _learns(args.estimator_learns)
     given = args.current_threshold
     if given is not None and not (math.isfinite(given) and given >= 0):
         raise UsageError.for_flag(
@@ -262,12 +277,10 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         if not plan.success:
             raise RequestNotMetError(plan.message, heading="no plan to track", status="failed")
         plan_cost = plan.cost
-    estimator = None
-    if args.estimate_lag or args.estimate_numbers:
-        estimator = default_estimator(
-            model, estimate_thrust_lag=bool(args.estimate_lag),
-            estimate_params=mismatch_params(model) if args.estimate_numbers else None,
-        )  # fmt: skip
+    estimator = default_estimator(
+        model, learn=False, estimate_thrust_lag="lag" in learns,
+        estimate_params=mismatch_params(model) if "numbers" in learns else None,
+    )  # fmt: skip
     threshold = args.current_threshold
     if threshold is None:  # the estimator's (a given one is checked at the start)
         threshold = current_threshold_for(estimator)
@@ -301,7 +314,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         "solve_time_max_s": stats["max"], "feedback_time_median_s": stats["feedback_median"],
         "flagged_steps": result.n_flagged, "steps": len(result.status),
         "estimated_thrust_time_constant_s": result.meta["estimator"].get(
-            "thrust_time_constant_estimate") if args.estimate_lag else None,
+            "thrust_time_constant_estimate") if "lag" in learns else None,
         "estimated_param_factors": result.meta["estimator"].get("param_factors_estimate"),
         "max_abs_thrust_n": float(np.abs(result.thrust).max()),
         "plan_cost": plan_cost, "plan_file": args.plan_file,

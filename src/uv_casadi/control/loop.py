@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
@@ -62,19 +62,21 @@ MISMATCH_PROCESS_NOISE: tuple[float, ...] = tuple(
     10 * v for v in (0.005, 0.005, 0.005, 0.002, 0.002, 0.002)
 )
 """A constant process noise for a model 20 % off: ten times the plant's calm-sea
-disturbance.  :func:`closed_loop`'s default estimator was built with it until the
+disturbance.  :func:`closed_loop`'s default estimator (the plain filter then) was built
+with it until the
 filter's ``model_error`` (:data:`MISMATCH_MODEL_ERROR`) replaced it: a constant noise
 must be as large at rest as in the fastest manoeuvre, and in a manoeuvre the current
 still absorbs the model's error."""
 
 MISMATCH_MODEL_ERROR: tuple[float, float] = (0.2, 0.2)
-"""``model_error`` of :func:`closed_loop`'s default estimator
-(:class:`~uv_casadi.closedloop.ExtendedKalmanFilter`): its model's accelerations
-without thrust and its thrust's are taken to be 20 % off, the spread of
-:func:`~uv_casadi.control.draw_plant`'s plants, on top of the calm-sea process noise."""
+"""``model_error`` of :func:`default_estimator`'s plain filter (``learn=False``, and any
+that does not learn the whole vehicle; :func:`closed_loop`'s default until 2026-12-25):
+its model's accelerations without thrust and its thrust's are taken to be 20 % off, the
+spread of :func:`~uv_casadi.control.draw_plant`'s plants, on top of the calm-sea process
+noise."""
 
 MISMATCH_MODEL_ERROR_TIME = 3.0
-"""``model_error_time`` (s) of :func:`closed_loop`'s default estimator: how long its
+"""``model_error_time`` (s) of :func:`default_estimator`'s filters: how long its
 model's error stays the same (a few seconds of a manoeuvre)."""
 
 LEARNT_MODEL_ERROR: tuple[float, float] = (0.05, 0.2)
@@ -150,8 +152,9 @@ def current_threshold_for(estimator: ExtendedKalmanFilter | None) -> float:
 
     :data:`~uv_casadi.control.LEARNT_CURRENT_THRESHOLD` for a filter that learns the thrust
     lag and every number :func:`mismatch_params` names for its model (its spread of the
-    current then covers the model's errors); :data:`~uv_casadi.control.DEFAULT_CURRENT_THRESHOLD`
-    otherwise, ``None`` (:func:`closed_loop`'s default estimator) included.
+    current then covers the model's errors), as :func:`default_estimator`'s does by
+    default; :data:`~uv_casadi.control.DEFAULT_CURRENT_THRESHOLD` otherwise, and for
+    ``None`` (no estimator known: the threshold that holds for any).
     """
     if estimator is None:
         return DEFAULT_CURRENT_THRESHOLD
@@ -341,11 +344,17 @@ def closed_loop(
     sensors : SensorSuite, "default", "perfect", path or None, optional
         The sensors on board; default ``"default"``.
     estimator : ExtendedKalmanFilter, optional
-        Default :func:`default_estimator` of the controller's model.  One that
-        estimates the vehicle's numbers (``estimate_params``) hands them to a
+        Default :func:`default_estimator` of the controller's model, which
+        learns the vehicle (``default_estimator(model, learn=False)`` is the
+        plain filter).  One that estimates the vehicle's numbers
+        (``estimate_params``) hands them to a
         :class:`~uv_casadi.control.NonlinearMPC` at every step
         (:meth:`~uv_casadi.control.NonlinearMPC.set_params`; its numbers are put
         back after the run); a :class:`~uv_casadi.control.TrackingLQR` keeps its own.
+        A reference without a ``current_threshold`` of its own (``None``, the
+        default of :meth:`~uv_casadi.control.Reference.hold` and
+        :meth:`~uv_casadi.control.Reference.track`) takes this estimator's,
+        :func:`current_threshold_for`, for the run.
     t_final : float, optional
         Length of the run (s); default 40.
     period : float, optional
@@ -371,6 +380,13 @@ def closed_loop(
         if model is None:
             raise InputError("estimator", "must be given for a controller without a model")
         estimator = default_estimator(model, x0)
+    # a reference without a threshold of its own takes the estimator's, for this run only
+    reference_before = controller.reference
+    if isinstance(reference_before, Reference) and reference_before.current_threshold is None:
+        controller.reference = replace(
+            reference_before, current_threshold=current_threshold_for(estimator)
+        )
+    reference_used = controller.reference
     controller.reset()
     steps: list[MpcStep] = []
     held: list[np.ndarray] = []
@@ -397,13 +413,14 @@ def closed_loop(
     try:
         base = run_closed_loop(plant, sensors, ekf, law, t_final, period=period, x0=x0,
                                seed=seed)  # fmt: skip
+        held.append(_held(controller, ekf))
+        meta = dict(base.meta)
+        meta["controller"] = controller.describe()
     finally:
         if adapts:  # the controller's numbers as they were before the run
             assert isinstance(controller, NonlinearMPC) and params_before is not None
             controller.set_params(params_before)
-    held.append(_held(controller, ekf))
-    meta = dict(base.meta)
-    meta["controller"] = controller.describe()
+        controller.reference = reference_before
     return ControlResult(
         t=base.t, truth=base.truth, current=base.current, estimate=base.estimate,
         covariance=base.covariance, thrust=base.thrust, state_names=base.state_names,
@@ -412,7 +429,7 @@ def closed_loop(
         feedback_time=np.array([s.feedback_time for s in steps]),
         iterations=np.array([s.iterations for s in steps], dtype=int),
         status=tuple(s.status for s in steps), held_pose=np.array(held),
-        reference=controller.reference, controller=meta["controller"],
+        reference=reference_used, controller=meta["controller"],
     )  # fmt: skip
 
 
@@ -420,29 +437,40 @@ def default_estimator(
     model: VehicleModel,
     x0: Any = None,
     *,
+    learn: bool = True,
     thrust_time_constant: float | None = None,
-    estimate_thrust_lag: bool = False,
+    estimate_thrust_lag: bool | None = None,
     estimate_params: dict[str, float] | None = None,
     model_error: tuple[float, float] | None = None,
     current_noise: float | None = None,
     compiled: bool | None = None,
 ) -> ExtendedKalmanFilter:
-    """:func:`closed_loop`'s estimator: an EKF on the controller's model, for a plant unlike it.
+    """:func:`closed_loop`'s estimator: an EKF on the controller's model that learns the vehicle.
 
     Started at the known initial state (:data:`KNOWN_START_STD`), with the
     sensors' own noises, the calm-sea process noise
     (:data:`~uv_casadi.closedloop.DEFAULT_PROCESS_NOISE`) and on top of it the
-    model's error (:data:`MISMATCH_MODEL_ERROR`, :data:`MISMATCH_MODEL_ERROR_TIME`):
-    loose where the model's forces are large, trusted at rest, where the
-    current is all that is left to tell.
+    model's error (:data:`MISMATCH_MODEL_ERROR_TIME`): loose where the model's
+    forces are large, trusted at rest, where the current is all that is left
+    to tell.
 
-    A filter that learns the vehicle (``estimate_thrust_lag`` and every number
-    of :func:`mismatch_params` in ``estimate_params``) has its model's errors in
-    its states: it is tuned by default with what is left of them
-    (:data:`LEARNT_MODEL_ERROR`: 5 % of the forces without thrust where the
-    others take 20 %, the thrust's 20 % as theirs) and a current
-    that moves four times more slowly (:data:`LEARNT_CURRENT_NOISE`), so its
-    spread of the current shrinks at rest to what it knows.
+    By default (``learn=True``) it learns the vehicle as it goes: the
+    thrusters' time constant (``estimate_thrust_lag``) and every number
+    :func:`mismatch_params` names (``estimate_params``: drag, added mass, body
+    lift, CB height, thruster gains, as factors on the model's), which
+    :func:`closed_loop` hands to a :class:`~uv_casadi.control.NonlinearMPC` at
+    every step.  Its model's errors are then in its states: it is tuned with
+    what is left of them (:data:`LEARNT_MODEL_ERROR`: 5 % of the forces
+    without thrust, the thrust's 20 %) and a current that moves slowly
+    (:data:`LEARNT_CURRENT_NOISE`), so its spread of the current at rest is
+    what it knows, and its held heading's threshold is
+    :data:`~uv_casadi.control.LEARNT_CURRENT_THRESHOLD`
+    (:func:`current_threshold_for`).  ``learn=False`` gives the plain filter
+    (the default until 2026-12-25): the model's numbers, the thrust at once,
+    :data:`MISMATCH_MODEL_ERROR` (20 % of both parts) and
+    :data:`~uv_casadi.closedloop.DEFAULT_CURRENT_NOISE`; in the Monte Carlo's
+    currents 66 and 78 of 100 runs succeed with it, 91 and 88 with the
+    learning one (perfect and default sensors; docs/mpc.md).
 
     Parameters
     ----------
@@ -450,18 +478,24 @@ def default_estimator(
         The controller's model (with the ``current`` term).
     x0 : array (12,), optional
         The known initial state; default at rest at the origin.
+    learn : bool, optional
+        Learn the vehicle (default ``True``): ``estimate_thrust_lag`` and
+        ``estimate_params`` default to ``True`` and ``mismatch_params(model)``;
+        ``False``: to ``False`` and ``None`` (the plain filter).
     thrust_time_constant : float or None, optional
         The thrusters' time constant (s) if known, as
         :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`; default ``None``
         (the thrust at once, as the controller's model takes it); with
         ``estimate_thrust_lag`` the prior's median.
-    estimate_thrust_lag : bool, optional
-        Estimate the thrusters' time constant online (default ``False``), as
-        :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`.
+    estimate_thrust_lag : bool or None, optional
+        Estimate the thrusters' time constant online, as
+        :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`; default ``None``:
+        ``learn``.
     estimate_params : dict or None, optional
-        Numbers of the vehicle to estimate online as factors on the model's
-        (default ``None``), as :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`;
-        :func:`mismatch_params` gives those a drawn plant differs by.
+        Numbers of the vehicle to estimate online as factors on the model's, as
+        :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`; default ``None``:
+        :func:`mismatch_params` (those a drawn plant differs by) where ``learn``,
+        none otherwise.
     model_error : (float, float) or None, optional
         Relative errors of the model's accelerations without thrust and of its
         thrust's, as :class:`~uv_casadi.closedloop.ExtendedKalmanFilter`;
@@ -483,6 +517,12 @@ def default_estimator(
     """
     check_instance("model", model, VehicleModel, "build one with build_model")
     start = np.zeros(12) if x0 is None else check_state("x0", x0)
+    if not isinstance(learn, (bool, np.bool_)):
+        raise InputError("learn", f"must be True or False, got {learn!r}")
+    if estimate_thrust_lag is None:
+        estimate_thrust_lag = bool(learn)
+    if estimate_params is None and learn:
+        estimate_params = mismatch_params(model)
     learns = _learns_the_vehicle(model, estimate_thrust_lag, estimate_params)
     if model_error is None:
         model_error = LEARNT_MODEL_ERROR if learns else MISMATCH_MODEL_ERROR

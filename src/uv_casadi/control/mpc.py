@@ -1300,10 +1300,22 @@ class NonlinearMPC:
         target's heading only within two (``HEADING_RELEASE_SIGMAS``, or
         below two thirds of the threshold): at rest the estimate's
         spread grows, and a single threshold made the reference jump by up to
-        180 deg and back as the speed crossed it.
+        180 deg and back as the speed crossed it.  The three standard
+        deviations are the estimator's own statement: its estimate as it
+        arrives against its spread; the speed, the model's current and the
+        held heading's direction are the estimate through the
+        ``current_filter``.  (Until 2026-12-25 the filtered estimate was held
+        against the spread of the latest: at the end of a transit the filter
+        still carried the transit's spurious current, 25 mm/s where the
+        estimate had fallen to 13, while the spread had shrunk, and the hull
+        turned into still water for 16 s.  The speed stays the filtered one:
+        of the latest, the plain filter's transient spurious currents
+        crossed 0.04 m/s and 6 of 100 still-water plants turned, with the
+        default sensors.)
         """
         wall0 = time.perf_counter()
         c = np.zeros(3) if current is None else np.asarray(current, dtype=float).reshape(3)
+        raw = c.copy()  # the estimator's own, against its spread
         tau = self.options.current_filter
         if self._current is None or self._t is None or tau == 0:
             self._current = c.copy()
@@ -1311,8 +1323,8 @@ class NonlinearMPC:
             alpha = 1.0 - np.exp(-max(float(t) - self._t, 0.0) / tau)
             self._current = self._current + alpha * (c - self._current)
         c = self._current.copy()
-        speed = float(np.hypot(c[0], c[1]))
-        threshold = getattr(self.reference, "current_threshold", 0.0)
+        speed = float(np.hypot(c[0], c[1]))  # the water's speed: the filtered estimate's
+        threshold = self.reference.threshold
         if self._facing:  # the same hysteresis on the speed as on the spread
             threshold *= HEADING_RELEASE_SIGMAS / HEADING_ACCEPT_SIGMAS
         strong = speed > threshold
@@ -1322,7 +1334,7 @@ class NonlinearMPC:
             sd[: given.size] = given
             # turn into it beyond three standard deviations from still water, back within two
             k = HEADING_RELEASE_SIGMAS if self._facing else HEADING_ACCEPT_SIGMAS
-            strong = strong and _sigmas_from_still(c[:2], sd[:2]) > k
+            strong = strong and _sigmas_from_still(raw[:2], sd[:2]) > k
         self._facing = strong
         heading = c.copy() if strong else np.zeros(3)
         self._heading_current = heading
@@ -1674,7 +1686,7 @@ class NonlinearMPC:
             "compiled": self._kernel.is_compiled,
             "held_heading": {
                 "into_current": bool(getattr(self.reference, "into_current", False)),
-                "current_threshold": float(getattr(self.reference, "current_threshold", 0.0)),
+                "current_threshold": self.reference.threshold,
                 "accept_sigmas": HEADING_ACCEPT_SIGMAS,
                 "release_sigmas": HEADING_RELEASE_SIGMAS,
             },

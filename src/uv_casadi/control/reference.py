@@ -39,23 +39,27 @@ __all__ = [
 DEFAULT_CURRENT_THRESHOLD = 0.04
 """Horizontal current speed (m/s) above which a held heading faces into the current.  In
 still water a transit leaves the estimator a spurious current (a median of 10 mm/s, up to
-36 mm/s on 100 random mismatched plants: ``bench_mpc.py --skip-speed --current-speed 0``);
+36 mm/s on 100 random mismatched plants: ``bench_mpc.py --skip-speed --current-speed 0
+--estimator-learns none``);
 at 0.03 m/s (before) 9 of those 100 turned into it and missed the target's heading by
 10-23 deg, at 0.04 m/s none does.  That filter reads the model's own errors (its numbers,
 the thrust lag) as water and its spread does not cover them, so the threshold, not the
 spread, keeps its held heading in still water: at 0.01 m/s 30 of 100 still-water plants turn
 into it or miss (70 / 100 within 0.05 m and 1 deg, against 99 / 100 at 0.04; ``bench_mpc.py
---skip-speed --current-speed 0 --current-threshold 0.01``, 2026-12-25, commit 0accd15)."""
+--skip-speed --current-speed 0 --current-threshold 0.01``, 2026-12-25, commit 0accd15; the
+plain filter's, ``default_estimator(model, learn=False)``, :func:`closed_loop`'s default
+then)."""
 
 LEARNT_CURRENT_THRESHOLD = 0.01
 """The held heading's threshold (m/s) for an estimator that learns the vehicle's numbers and
-its thrust lag (``default_estimator(model, estimate_thrust_lag=True,
+its thrust lag (``default_estimator(model)``, :func:`closed_loop`'s default; before
+2026-12-25 ``default_estimator(model, estimate_thrust_lag=True,
 estimate_params=mismatch_params(model))``): its model's errors are in its states, so its
 spread is honest and three standard deviations decide.  Its spurious current in still
 water after the transit is at most 3.5 mm/s with perfect sensors and 14.8 with the
-default ones (``bench_mpc.py --skip-speed --estimator-learns numbers,lag --current-speed
-0``, commit 7f4b367, the filter tuned by ``LEARNT_MODEL_ERROR`` and
-``LEARNT_CURRENT_NOISE``; 9.7 and 16.7 at 0accd15),
+default ones (``bench_mpc.py --skip-speed --current-speed 0``, ``--estimator-learns
+numbers,lag`` its default; commit 7f4b367 and the same at COMMIT, the filter tuned by
+``LEARNT_MODEL_ERROR`` and ``LEARNT_CURRENT_NOISE``; 9.7 and 16.7 at 0accd15),
 and none of those 100 plants turns into it; in some currents of 0.013-0.04 m/s (perfect
 sensors) the hull faces into water it would otherwise be pushed sideways by
 (docs/mpc.md)."""
@@ -120,6 +124,13 @@ def allowed_pose(target: object, current: object, threshold: float = 0.0) -> np.
     return pose
 
 
+def _check_threshold(value: object) -> float | None:
+    """``current_threshold`` checked: ``None`` (the estimator's) or a speed >= 0 (m/s)."""
+    if value is None:
+        return None
+    return check_number("current_threshold", value, unit="m/s", non_negative=True)
+
+
 @dataclass(frozen=True)
 class Reference:
     """A reference for a controller: a planned trajectory (or none), then a pose at rest.
@@ -136,8 +147,12 @@ class Reference:
         The plan's thrust over each interval (N).
     into_current : bool
         Past the plan, hold the heading that faces into the estimated current.
-    current_threshold : float
-        Horizontal current speed (m/s) from which ``into_current`` acts.
+    current_threshold : float or None
+        Horizontal current speed (m/s) from which ``into_current`` acts;
+        ``None``: the estimator's (:func:`~uv_casadi.control.closed_loop` sets
+        :func:`~uv_casadi.control.current_threshold_for` of its estimator for
+        the run), :data:`DEFAULT_CURRENT_THRESHOLD` where none is known
+        (:attr:`threshold`).
     turn_rate : float
         Rate (rad/s) at which the held heading turns into the current after
         the plan's end.
@@ -147,7 +162,7 @@ class Reference:
     states: np.ndarray
     thrusts: np.ndarray
     into_current: bool = True
-    current_threshold: float = DEFAULT_CURRENT_THRESHOLD
+    current_threshold: float | None = None
     turn_rate: float = DEFAULT_TURN_RATE
 
     @classmethod
@@ -157,7 +172,7 @@ class Reference:
         n_thrusters: int = 4,
         *,
         into_current: bool = True,
-        current_threshold: float = DEFAULT_CURRENT_THRESHOLD,
+        current_threshold: float | None = None,
         turn_rate: float = DEFAULT_TURN_RATE,
     ) -> Reference:
         """Hold a pose [x, y, z, phi, theta, psi] (m, rad) at rest.
@@ -173,8 +188,7 @@ class Reference:
         """
         p = check_vector("target", pose, 6, unit="m, rad", what="[x, y, z, phi, theta, psi]")
         state = np.concatenate([p, np.zeros(6)])
-        threshold = check_number("current_threshold", current_threshold, unit="m/s",
-                                 non_negative=True)  # fmt: skip
+        threshold = _check_threshold(current_threshold)
         rate = check_number("turn_rate", turn_rate, unit="rad/s", positive=True)
         return cls(np.zeros(1), state[None, :], np.zeros((0, n_thrusters)), bool(into_current),
                    threshold, rate)  # fmt: skip
@@ -185,7 +199,7 @@ class Reference:
         plan: PlanResult | Trajectory,
         *,
         into_current: bool = True,
-        current_threshold: float = DEFAULT_CURRENT_THRESHOLD,
+        current_threshold: float | None = None,
         turn_rate: float = DEFAULT_TURN_RATE,
     ) -> Reference:
         """Track a plan (a :class:`~uv_casadi.ocp.PlanResult` or its trajectory), then hold its end.
@@ -201,10 +215,16 @@ class Reference:
         states[:, 3:6] = np.unwrap(states[:, 3:6], axis=0)
         thrusts = np.array(traj.thrust, dtype=float)[: len(traj.t) - 1]
         times = np.asarray(traj.t, dtype=float) - float(traj.t[0])
-        threshold = check_number("current_threshold", current_threshold, unit="m/s",
-                                 non_negative=True)  # fmt: skip
+        threshold = _check_threshold(current_threshold)
         rate = check_number("turn_rate", turn_rate, unit="rad/s", positive=True)
         return cls(times, states, thrusts, bool(into_current), threshold, rate)
+
+    @property
+    def threshold(self) -> float:
+        """The held heading's threshold (m/s): ``current_threshold``, or where that is
+        ``None`` (the estimator's, not known here) :data:`DEFAULT_CURRENT_THRESHOLD`."""
+        given = self.current_threshold
+        return DEFAULT_CURRENT_THRESHOLD if given is None else float(given)
 
     @property
     def end_time(self) -> float:
@@ -229,7 +249,7 @@ class Reference:
         pose = self.end_pose
         if self.into_current and current is not None:
             c = np.asarray(current, dtype=float)
-            limit = self.current_threshold if threshold is None else threshold
+            limit = self.threshold if threshold is None else threshold
             if np.hypot(c[0], c[1]) > limit:
                 pose[5] = _unwrap_scalar(heading_into_current(c), float(pose[5]))
                 pose[3:5] = 0.0

@@ -41,7 +41,9 @@ def test_mpc_writes_the_csv_sidecar_figure_and_json(
     assert np.isclose(data[-1, col("x")], 1.0, atol=0.1)
     sidecar = json.loads(Path(f"{out}.json").read_text())
     assert sidecar["controller"]["controller"] == "nmpc"
-    assert sidecar["controller"]["held_heading"]["current_threshold"] == 0.04
+    # the default estimator learns the vehicle: the held heading's threshold is its
+    assert sidecar["controller"]["held_heading"]["current_threshold"] == 0.01
+    assert sidecar["estimator"]["estimate_thrust_lag"] is True
     assert sidecar["plant"]["current"]["velocity"] == [0.05, 0.0, 0.0]
     assert fig.stat().st_size > 10_000 and Path(f"{fig}.json").exists()
 
@@ -73,14 +75,17 @@ def test_mpc_tracks_a_plan_file_written_by_plan(
 
 @pytest.mark.slow
 def test_mpc_estimate_lag_learns_the_plant_s_thrust_lag(capsys: pytest.CaptureFixture[str]) -> None:
-    """``--estimate-lag``: the estimator learns the plant's ``--thrust-lag`` 0.1 s from the
-    prior 0.05 s over the short run, and ``--json`` reports it; without it, ``None``."""
-    ran = run(capsys, "mpc", *SHORT, "--thrust-lag", "0.1", "--estimate-lag", "--json")
+    """``--estimator-learns lag``: the estimator learns the plant's ``--thrust-lag`` 0.1 s
+    from the prior 0.05 s over the short run, and ``--json`` reports it; with ``none``,
+    ``None``."""
+    ran = run(capsys, "mpc", *SHORT, "--thrust-lag", "0.1", "--estimator-learns", "lag",
+              "--json")  # fmt: skip
     assert ran.code == 0, ran.err
     report = ran.json()
     assert abs(report["estimated_thrust_time_constant_s"] - 0.1) < 0.02
+    assert report["estimated_param_factors"] is None
     assert report["hold_position_error_m"] < 0.1
-    plain = run(capsys, "mpc", *SHORT, "--json")
+    plain = run(capsys, "mpc", *SHORT, "--estimator-learns", "none", "--json")
     assert plain.code == 0 and plain.json()["estimated_thrust_time_constant_s"] is None
 
 
@@ -88,13 +93,13 @@ def test_mpc_estimate_lag_learns_the_plant_s_thrust_lag(capsys: pytest.CaptureFi
 def test_mpc_estimate_numbers_learns_the_plant_s_thruster_gains(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    """``--estimate-numbers``: on a plant whose gains are ``--thrust-gain 1.04,0.96,1,1.02``
-    (its other numbers the controller's) the estimator's gain factors end within 0.02 of
-    them over the short run (1.027, 0.963, 1.003, 1.006), the other numbers' within 0.01 of
-    1, and ``--json`` reports them; without it, ``None``."""
+    """``--estimator-learns numbers``: on a plant whose gains are ``--thrust-gain
+    1.04,0.96,1,1.02`` (its other numbers the controller's) the estimator's gain factors end
+    within 0.02 of them over the short run (1.027, 0.963, 1.003, 1.006), the other numbers'
+    within 0.01 of 1, and ``--json`` reports them; with ``none``, ``None``."""
     gains = [1.04, 0.96, 1.0, 1.02]
     ran = run(capsys, "mpc", *SHORT, "--thrust-gain", ",".join(map(str, gains)),
-              "--estimate-numbers", "--json")  # fmt: skip
+              "--estimator-learns", "numbers", "--json")  # fmt: skip
     assert ran.code == 0, ran.err
     factors = ran.json()["estimated_param_factors"]
     for i, g in enumerate(gains):
@@ -103,7 +108,8 @@ def test_mpc_estimate_numbers_learns_the_plant_s_thruster_gains(
                             "hydrodynamics.damping_linear", "hydrodynamics.added_mass",
                             "hydrodynamics.cl_body", "hydrostatics.r_b[2]"}  # fmt: skip
     assert max(abs(v - 1.0) for v in factors.values()) < 0.01
-    plain = run(capsys, "mpc", *SHORT, "--json")
+    assert ran.json()["estimated_thrust_time_constant_s"] is None
+    plain = run(capsys, "mpc", *SHORT, "--estimator-learns", "none", "--json")
     assert plain.code == 0 and plain.json()["estimated_param_factors"] is None
 
 
@@ -111,11 +117,11 @@ def test_mpc_estimate_numbers_learns_the_plant_s_thruster_gains(
 def test_mpc_learning_both_lowers_the_held_heading_s_threshold(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
-    """With ``--estimate-lag`` and ``--estimate-numbers`` the held heading's threshold is
+    """By default (``--estimator-learns numbers,lag``) the held heading's threshold is
     LEARNT_CURRENT_THRESHOLD (the filter's spread is honest); ``--current-threshold``
     overrides either default; the sidecar says which was used, and the filter's tuning
     (LEARNT_MODEL_ERROR, LEARNT_CURRENT_NOISE: default_estimator's for a filter that learns
-    the vehicle; the others' with one flag alone)."""
+    the vehicle; the others' with the lag alone)."""
     from uv_casadi.closedloop import DEFAULT_CURRENT_NOISE
     from uv_casadi.control import (
         DEFAULT_CURRENT_THRESHOLD,
@@ -126,12 +132,16 @@ def test_mpc_learning_both_lowers_the_held_heading_s_threshold(
     )
 
     told = " ".join(run(capsys, "mpc", "--help").out.split())  # the help names the constants
-    assert f"default {DEFAULT_CURRENT_THRESHOLD:g} (DEFAULT_CURRENT_THRESHOLD)" in told
+    assert f"{DEFAULT_CURRENT_THRESHOLD:g} (DEFAULT_CURRENT_THRESHOLD)" in told
     assert f"{LEARNT_CURRENT_THRESHOLD:g} (LEARNT_CURRENT_THRESHOLD)" in told
-    for extra, want in (([], LEARNT_CURRENT_THRESHOLD), (["--current-threshold", "0.02"], 0.02)):
-        out = tmp_path / f"run{len(extra)}.csv"
-        ran = run(capsys, "mpc", *SHORT, "--estimate-lag", "--estimate-numbers",
-                  "--out", str(out), *extra)  # fmt: skip
+    assert "default numbers,lag" in told
+    for extra, want in (
+        ([], LEARNT_CURRENT_THRESHOLD),
+        (["--current-threshold", "0.02"], 0.02),
+        (["--estimator-learns", "lag,numbers"], LEARNT_CURRENT_THRESHOLD),
+    ):
+        out = tmp_path / f"run{len(extra)}{want}.csv"
+        ran = run(capsys, "mpc", *SHORT, "--out", str(out), *extra)
         assert ran.code == 0, ran.err
         side = json.loads(Path(f"{out}.json").read_text())
         held = side["controller"]["held_heading"]
@@ -141,12 +151,15 @@ def test_mpc_learning_both_lowers_the_held_heading_s_threshold(
         assert side["estimator"]["current_noise"] == LEARNT_CURRENT_NOISE
         assert side["estimator"]["estimate_thrust_lag"] is True
     out = tmp_path / "lag_alone.csv"
-    ran = run(capsys, "mpc", *SHORT, "--estimate-lag", "--out", str(out))
+    ran = run(capsys, "mpc", *SHORT, "--estimator-learns", "lag", "--out", str(out))
     assert ran.code == 0, ran.err
     side = json.loads(Path(f"{out}.json").read_text())
     assert side["controller"]["held_heading"]["current_threshold"] == DEFAULT_CURRENT_THRESHOLD
     assert side["estimator"]["model_error"] == list(MISMATCH_MODEL_ERROR)
     assert side["estimator"]["current_noise"] == DEFAULT_CURRENT_NOISE
+    for bad in ("", "lag,drag", "none,lag", "LAG"):  # named, before any planning
+        assert_bad_input(run(capsys, "mpc", *SHORT, "--estimator-learns", bad),
+                         "--estimator-learns")  # fmt: skip
 
 
 def test_mpc_method_lqr_runs_the_baseline_and_judges_it_on_the_pose_it_holds(

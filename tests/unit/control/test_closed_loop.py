@@ -26,6 +26,7 @@ from uv_casadi.control import (
     TrackingLQR,
     allowed_pose,
     closed_loop,
+    default_estimator,
     draw_plant,
     heading_into_current,
 )
@@ -61,9 +62,10 @@ def _run(model: VehicleModel, plan: PlanResult, plant: Plant, sensors: str, seed
 def test_holds_the_target_on_mismatched_plants_with_perfect_sensors(
     model: VehicleModel, plan: PlanResult, seed: int
 ) -> None:
-    """Within the issue's 0.05 m and 1 deg (closed_loop's default estimator, whose process
-    noise grows with its model's forces: with a constant one, seed 3 oscillated 0.9 deg in
-    pitch, 1.17 deg in all)."""
+    """Within the issue's 0.05 m and 1 deg (closed_loop's default estimator, which learns the
+    vehicle's numbers and lag; the plain filter, the default until 2026-12-25, holds these
+    too, its process noise growing with its model's forces: with a constant one, seed 3
+    oscillated 0.9 deg in pitch, 1.17 deg in all)."""
     plant, _ = draw_plant(model.params, seed, Mismatch(), disturbance=CALM)
     result = _run(model, plan, plant, "perfect", seed)
     pos, att = result.hold_error(30.0, TARGET)
@@ -77,8 +79,12 @@ def test_holds_the_target_on_mismatched_plants_with_perfect_sensors(
 def test_holds_the_target_with_the_default_sensors_and_the_estimator(
     model: VehicleModel, plan: PlanResult, seed: int
 ) -> None:
-    """Depth, AHRS, gyro, DVL and a 1 m position fix at 1 Hz, through the EKF: within the
-    issue's 0.2 m and 3 deg."""
+    """Depth, AHRS, gyro, DVL and a 1 m position fix at 1 Hz, through the EKF that learns the
+    vehicle: within the issue's 0.2 m and 3 deg.  On seed 3 the NMPC held its 5 s filtered
+    current against the estimate's latest spread and turned into the transit's spurious
+    current for 16 s after the plan (3.17 deg over 30-40 s, the tail of the turn back);
+    the estimate as it arrives decides now
+    (``test_mpc_core.py::test_the_held_heading_is_decided_on_the_estimate_as_it_arrives``)."""
     plant, _ = draw_plant(model.params, seed, Mismatch(), disturbance=CALM)
     result = _run(model, plan, plant, "default", seed)
     pos, att = result.hold_error(30.0, TARGET)
@@ -189,7 +195,9 @@ def test_the_held_heading_does_not_jump_back_to_the_target_at_rest(model: Vehicl
     and the held heading jumped 33 deg back to the target's for a step (the hull swung 11
     deg after it: 13.1 deg of attitude error over 30-40 s). With the release at two
     standard deviations it stays within 3.7 deg of the water's direction from the end of
-    the plan on (3.2 deg of attitude error: the estimate's own bias on this plant)."""
+    the plan on (3.2 deg of attitude error: the estimate's own bias on this plant); with
+    the three standard deviations taken of the estimate as it arrives (not of the NMPC's
+    filtered current), within 2.3 deg, in steps of at most 0.05 deg (2.3 deg)."""
     plan = Planner(model, intervals=100, t_final=10.0).solve(TARGET)
     assert plan.success
     lag_only = Mismatch(current_speed=0.3, drag=0.0, added_mass=0.0, lift=0.0, cb_height=0.0,
@@ -199,11 +207,13 @@ def test_the_held_heading_does_not_jump_back_to_the_target_at_rest(model: Vehicl
     assert 0.04 < math.hypot(current[0], current[1]) < 0.05
     # the threshold of the time (0.03 m/s) given: with the default 0.04 the turn comes later
     ref = Reference.track(plan, current_threshold=0.03)
+    plain = default_estimator(model, learn=False)  # the filter of the time
     result = closed_loop(NonlinearMPC(model, ref), plant, sensors="perfect", t_final=40.0,
-                         period=0.1, seed=64)  # fmt: skip
+                         period=0.1, seed=64, estimator=plain)  # fmt: skip
     allowed = allowed_pose(TARGET, current)
     off = np.degrees(np.angle(np.exp(1j * (result.held_pose[:, 5] - allowed[5]))))
     assert np.abs(off[result.t >= 12.0]).max() < 5.0
+    assert np.abs(np.diff(off[result.t >= 12.0])).max() < 0.5  # the jump was a 33 deg step
     pos, att = result.hold_error(30.0, allowed)
     assert pos < 0.05
     assert math.degrees(att) < 5.0
@@ -224,9 +234,14 @@ def test_a_transit_s_spurious_current_does_not_turn_the_hull_in_still_water(
     refs = {0.03: Reference.track(plan, current_threshold=0.03), None: Reference.track(plan)}
     runs = {
         threshold: closed_loop(NonlinearMPC(model, ref), plant, sensors="perfect",
-                               t_final=40.0, period=0.1, seed=7)
+                               t_final=40.0, period=0.1, seed=7,
+                               estimator=default_estimator(model, learn=False))
         for threshold, ref in refs.items()
     }  # fmt: skip
+    # the plain filter's threshold: a reference without its own takes the estimator's
+    used = runs[None].reference
+    assert used is not None and used.current_threshold == DEFAULT_CURRENT_THRESHOLD
+    assert refs[None].current_threshold is None  # ... for the run only
     spurious = float(np.hypot(*runs[None].estimate[-1, 12:14]))
     assert 0.025 < spurious < 0.04
     _, att_old = runs[0.03].hold_error(30.0, TARGET)
@@ -257,9 +272,11 @@ def test_the_learning_estimator_s_threshold_turns_the_hull_into_a_weak_current(
     water (0.3 mm/s), but under the default threshold (0.04 m/s) the held heading stays the
     target's and the water pushes the hull 0.37 m off; with LEARNT_CURRENT_THRESHOLD (0.01
     m/s) the estimate's three standard deviations decide, the hull turns into the water and
-    holds within 0.05 m and 1 deg (0.032 m, 0.55 deg; 0.040 m and 1.00 deg before the filter's
-    own tuning, LEARNT_MODEL_ERROR and LEARNT_CURRENT_NOISE) of the pose it allows."""
-    from uv_casadi.control import LEARNT_CURRENT_THRESHOLD, default_estimator, mismatch_params
+    holds within 0.05 m and 1 deg (0.032 m, 0.41 deg; 0.55 deg before the held heading's
+    three standard deviations were of the estimate as it arrives, 0.040 m and 1.00 deg before
+    the filter's own tuning, LEARNT_MODEL_ERROR and LEARNT_CURRENT_NOISE) of the pose it
+    allows."""
+    from uv_casadi.control import LEARNT_CURRENT_THRESHOLD, mismatch_params
 
     plan = Planner(model, intervals=100, t_final=10.0).solve(TARGET)
     assert plan.success
@@ -290,8 +307,9 @@ def test_the_learning_filter_s_tuning_faces_a_13_mm_per_s_current(model: Vehicle
     0.12 m.  Tuned as one that learns the vehicle (LEARNT_MODEL_ERROR, LEARNT_CURRENT_NOISE,
     ``default_estimator``'s own) its spread shrinks to 3 mm/s (the current 4.3 of them from
     still water) and still covers its error (0.09 mm/s); the hull turns into the water and
-    holds within 0.05 m (0.018 m) and 1.5 deg (1.19 deg: the issue's 1 deg is not met) of
-    the pose it allows."""
+    holds within the issue's 0.05 m and 1 deg (0.018 m, 0.80 deg; 1.19 deg, over the 1 deg,
+    before the held heading's three standard deviations were of the estimate as it arrives)
+    of the pose it allows."""
     from uv_casadi.closedloop import DEFAULT_CURRENT_NOISE
     from uv_casadi.control import (
         LEARNT_CURRENT_NOISE,
@@ -338,7 +356,7 @@ def test_the_learning_filter_s_tuning_faces_a_13_mm_per_s_current(model: Vehicle
     assert math.degrees(att_old) > 45.0  # the target's heading, not the water's
     pos, att = runs["learnt"].hold_error(30.0, allowed)
     assert pos < 0.05
-    assert math.degrees(att) < 1.5
+    assert math.degrees(att) < 1.0
 
 
 @pytest.mark.parametrize(("seed", "speed"), [(33, 0.0606), (64, 0.0452), (7, 0.0)])
@@ -355,7 +373,7 @@ def test_the_estimator_that_learns_the_numbers_faces_the_water_the_current_alone
     0.4 mm/s; 2.0 mm/s in still water), and the pose the water allows holds within the
     issue's 0.05 m and 1 deg (0.38 and 0.31 deg); the CB's height is learnt within 3 % of the
     plant's."""
-    from uv_casadi.control import LEARNT_CURRENT_THRESHOLD, default_estimator, mismatch_params
+    from uv_casadi.control import LEARNT_CURRENT_THRESHOLD
 
     plan = Planner(model, intervals=100, t_final=10.0).solve(TARGET)
     assert plan.success
@@ -366,8 +384,7 @@ def test_the_estimator_that_learns_the_numbers_faces_the_water_the_current_alone
     allowed = allowed_pose(TARGET, current)
     runs = {}
     for learns in (False, True):
-        ekf = default_estimator(model, estimate_thrust_lag=learns,
-                                estimate_params=mismatch_params() if learns else None)  # fmt: skip
+        ekf = default_estimator(model, learn=learns)
         threshold = LEARNT_CURRENT_THRESHOLD if learns else DEFAULT_CURRENT_THRESHOLD
         mpc = NonlinearMPC(model, Reference.track(plan, current_threshold=threshold))
         runs[learns] = closed_loop(mpc, plant, sensors="perfect", estimator=ekf, t_final=40.0,

@@ -21,23 +21,43 @@ from uv_casadi.errors import InputError
 
 def test_closed_loop_s_default_is_default_estimator_started_at_the_known_state() -> None:
     """Two paths, one run: closed_loop without an estimator and with default_estimator(model,
-    x0) give the same estimates bit for bit; the filter is calm-sea noise plus 20 % of the
-    model's accelerations."""
+    x0) give the same estimates bit for bit.  The filter learns the vehicle (the thrust lag
+    and every number of mismatch_params, tuned by LEARNT_MODEL_ERROR on calm-sea noise), and
+    the reference, which has no threshold of its own, takes its LEARNT_CURRENT_THRESHOLD for
+    the run; ``learn=False`` is the plain filter (20 % of the model's accelerations) and its
+    run the DEFAULT_CURRENT_THRESHOLD."""
+    from uv_casadi.control import DEFAULT_CURRENT_THRESHOLD, LEARNT_MODEL_ERROR, mismatch_params
+
     model = build_model(terms="full")
     x0 = np.zeros(12)
     x0[:3] = (0.5, -0.2, 1.0)
     ekf = default_estimator(model, x0)
-    assert ekf.model_error == MISMATCH_MODEL_ERROR == (0.2, 0.2)
+    assert ekf.estimate_thrust_lag is True
+    assert ekf.estimate_params == mismatch_params(model)
+    assert ekf.model_error == LEARNT_MODEL_ERROR == (0.05, 0.2)
     assert tuple(ekf.process_noise) == tuple(DEFAULT_PROCESS_NOISE)
     np.testing.assert_array_equal(ekf.estimate0, x0)
+    plain = default_estimator(model, x0, learn=False)
+    assert plain.model_error == MISMATCH_MODEL_ERROR == (0.2, 0.2)
+    assert plain.estimate_thrust_lag is False and plain.estimate_params is None
     runs = []
-    for estimator in (None, ekf):
+    reference = Reference.hold([1.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    assert reference.current_threshold is None
+    for estimator in (None, ekf, plain):
         plant, _ = draw_plant(model.params, 1, disturbance=(0.0,) * 6)
-        mpc = NonlinearMPC(model, Reference.hold([1.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
+        mpc = NonlinearMPC(model, reference)
         runs.append(closed_loop(mpc, plant, sensors="default", estimator=estimator,
                                 t_final=1.0, x0=x0, seed=4))  # fmt: skip
+        assert mpc.reference is reference  # put back after the run
     np.testing.assert_array_equal(runs[0].estimate, runs[1].estimate)
-    assert runs[0].meta["estimator"]["model_error"] == [0.2, 0.2]
+    assert runs[0].meta["estimator"]["model_error"] == [0.05, 0.2]
+    wanted = (LEARNT_CURRENT_THRESHOLD, LEARNT_CURRENT_THRESHOLD, DEFAULT_CURRENT_THRESHOLD)
+    for run, want in zip(runs, wanted, strict=True):
+        assert run.reference is not None and run.reference.current_threshold == want
+        assert run.controller["held_heading"]["current_threshold"] == want
+    assert runs[2].meta["estimator"]["model_error"] == [0.2, 0.2]
+    assert runs[0].meta["estimator"]["estimate_thrust_lag"] is True
+    assert runs[2].meta["estimator"]["estimate_thrust_lag"] is False
 
 
 def test_bad_arguments_are_named() -> None:
@@ -48,6 +68,9 @@ def test_bad_arguments_are_named() -> None:
     with pytest.raises(InputError) as err:
         default_estimator("full")  # type: ignore[arg-type]
     assert err.value.argument == "model"
+    with pytest.raises(InputError, match="True or False, got 'yes'") as err:
+        default_estimator(model, learn="yes")  # type: ignore[arg-type]
+    assert err.value.argument == "learn"
 
 
 def test_closed_loop_hands_the_estimated_numbers_to_the_nmpc_for_the_run_only() -> None:
@@ -79,7 +102,8 @@ def test_closed_loop_hands_the_estimated_numbers_to_the_nmpc_for_the_run_only() 
     np.testing.assert_allclose(seen[-2][finite], end[finite], rtol=0.02)
     np.testing.assert_array_equal(mpc.params, np.asarray(model.p))
     seen.clear()
-    closed_loop(mpc, plant, sensors="perfect", t_final=0.5, seed=2)
+    plain = default_estimator(model, learn=False)
+    closed_loop(mpc, plant, sensors="perfect", estimator=plain, t_final=0.5, seed=2)
     assert seen == []
 
 
@@ -100,9 +124,13 @@ def test_current_threshold_for_trusts_only_the_filter_that_learns_lag_and_number
     some = dict(list(every.items())[:3])
     cases = [
         (None, DEFAULT_CURRENT_THRESHOLD),
-        (default_estimator(model), DEFAULT_CURRENT_THRESHOLD),
-        (default_estimator(model, estimate_thrust_lag=True), DEFAULT_CURRENT_THRESHOLD),
-        (default_estimator(model, estimate_params=every), DEFAULT_CURRENT_THRESHOLD),
+        (default_estimator(model), LEARNT_CURRENT_THRESHOLD),
+        (default_estimator(model, learn=False), DEFAULT_CURRENT_THRESHOLD),
+        (default_estimator(model, learn=False, estimate_thrust_lag=True),
+         DEFAULT_CURRENT_THRESHOLD),
+        (default_estimator(model, learn=False, estimate_params=every),
+         DEFAULT_CURRENT_THRESHOLD),
+        (default_estimator(model, estimate_thrust_lag=False), DEFAULT_CURRENT_THRESHOLD),
         (default_estimator(model, estimate_thrust_lag=True, estimate_params=some),
          DEFAULT_CURRENT_THRESHOLD),
         (default_estimator(model, estimate_thrust_lag=True, estimate_params=every),
@@ -136,16 +164,17 @@ def test_default_estimator_tunes_the_filter_that_learns_the_vehicle_by_what_is_l
     assert LEARNT_MODEL_ERROR == (0.05, 0.2)
     assert np.isclose(4 * LEARNT_CURRENT_NOISE, DEFAULT_CURRENT_NOISE)
     filters = [
-        default_estimator(model),
-        default_estimator(model, estimate_thrust_lag=True),
-        default_estimator(model, estimate_params=every),
+        default_estimator(model, learn=False),
+        default_estimator(model, learn=False, estimate_thrust_lag=True),
+        default_estimator(model, learn=False, estimate_params=every),
         default_estimator(model, estimate_thrust_lag=True,
                           estimate_params=dict(list(every.items())[:3])),
         default_estimator(model, estimate_thrust_lag=True, estimate_params=every),
+        default_estimator(model),
     ]  # fmt: skip
     for ekf in filters:
         learns = current_threshold_for(ekf) == LEARNT_CURRENT_THRESHOLD
-        assert learns == (ekf is filters[-1])
+        assert learns == (ekf in filters[-2:])
         assert tuple(ekf.model_error) == (LEARNT_MODEL_ERROR if learns else MISMATCH_MODEL_ERROR)
         assert ekf.current_noise == (LEARNT_CURRENT_NOISE if learns else DEFAULT_CURRENT_NOISE)
     # the same names with other spreads still learn the vehicle; another vehicle's own set too
@@ -170,7 +199,7 @@ def test_default_estimator_tunes_the_filter_that_learns_the_vehicle_by_what_is_l
     mine = default_estimator(model, estimate_thrust_lag=True, estimate_params=every,
                              model_error=(0.3, 0.1), current_noise=0.001)  # fmt: skip
     assert tuple(mine.model_error) == (0.3, 0.1) and mine.current_noise == 0.001
-    plain = default_estimator(model, model_error=(0.01, 0.01), current_noise=0.0)
+    plain = default_estimator(model, learn=False, model_error=(0.01, 0.01), current_noise=0.0)
     assert tuple(plain.model_error) == (0.01, 0.01) and plain.current_noise == 0.0
     for bad, name in (({"current_noise": -1.0}, "current_noise"),
                       ({"model_error": (0.1,)}, "model_error")):  # fmt: skip

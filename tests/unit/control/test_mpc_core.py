@@ -492,6 +492,37 @@ def test_the_held_heading_s_speed_threshold_has_the_same_hysteresis(
         assert bool(np.any(current != 0.0)) is facing, (k, speed)
 
 
+def test_the_held_heading_is_decided_on_the_estimate_as_it_arrives(model: VehicleModel) -> None:
+    """The estimator's statement decides: its estimate against its spread, not the NMPC's
+    5 s filtered current against that spread.  A transit leaves a spurious 0.06 m/s
+    estimate, doubted (2 sd); at rest it falls to 13 mm/s, still 2 sd, as the spread
+    shrinks.  The filtered current lags at about 30 mm/s, 4.5 of the new spreads from
+    still water: before 2026-12-25 the hull turned into still water there (seen on
+    ``test_closed_loop.py``'s seed 3, default sensors, 3.2 deg off over 30-40 s).  The
+    model takes the filtered current all the same, and a current the estimator is sure of
+    is faced in the filtered current's direction."""
+    ref = Reference.hold([0.0, 0.0, 0.0, 0.0, 0.0, 0.3], current_threshold=0.01)
+    ctl = NonlinearMPC(model, ref, intervals=10, current_filter=5.0)
+    x, north = np.zeros(12), np.array([1.0, 0.0, 0.0])
+    for k in range(30):  # 3 s of the transit's doubted current
+        ctl.prepare(0.1 * k, 0.06 * north, [0.03, 0.03, 0.0])
+        ctl.feedback(x)
+    for k in range(30, 40):  # at rest: 13 mm/s, 2 sd
+        ctl.prepare(0.1 * k, 0.013 * north, [0.0065, 0.0065, 0.0])
+        ctl.feedback(x)
+        held = ctl.heading_current
+        assert held is not None and not np.any(held != 0.0), k
+    filtered = ctl._current
+    assert filtered is not None and filtered[0] / 0.0065 > 4.0  # what decided before
+    ctl.prepare(4.0, 0.05 * north, [0.005, 0.005, 0.0])  # sure of 0.05 m/s: faces it
+    ctl.feedback(x)
+    held = ctl.heading_current
+    assert held is not None
+    np.testing.assert_array_equal(
+        held, filtered + (1 - np.exp(-0.1 / 5.0)) * (0.05 * north - filtered)
+    )
+
+
 def test_set_params_steers_as_the_controller_of_that_vehicle(model: VehicleModel) -> None:
     """Two paths to one controller: a controller of the model told another vehicle's p
     (``set_params``: its numbers derived again, nothing rebuilt) returns the thrusts of a
