@@ -43,6 +43,7 @@ the vector from a :class:`VehicleParams` with the new hull.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -83,7 +84,7 @@ class ParameterEntry:
     start: int
     description: str
 
-    @property
+    @functools.cached_property
     def size(self) -> int:
         """Number of entries."""
         return int(np.prod(self.shape)) if self.shape else 1
@@ -170,10 +171,19 @@ class ParameterLayout:
     n_thrusters: int
     entries: tuple[ParameterEntry, ...]
 
-    @property
+    @functools.cached_property
     def size(self) -> int:
         """Length of ``p``."""
         return self.entries[-1].start + self.entries[-1].size
+
+    @functools.cached_property
+    def _finite_required(self) -> np.ndarray:
+        """Which entries of ``p`` must be finite: all but the thrust bounds (read-only)."""
+        mask = np.ones(self.size, dtype=bool)
+        for key in ("thrusters.thrust_min", "thrusters.thrust_max"):
+            mask[self.entry(key).slice] = False
+        mask.setflags(write=False)
+        return mask
 
     def names(self) -> list[str]:
         """Every entry's name, in order (length :attr:`size`)."""
@@ -222,13 +232,7 @@ class ParameterLayout:
     def check(self, p: Any, name: str = "p") -> np.ndarray:
         """``p`` as a float array of length :attr:`size` (NaN refused; +-inf only in bounds)."""
         arr = check_vector(name, p, self.size, finite=False)
-        bounds = [
-            self.entry("thrusters.thrust_min").slice,
-            self.entry("thrusters.thrust_max").slice,
-        ]
-        inf = ~np.isfinite(arr)
-        for s in bounds:
-            inf[s] = False
+        inf = ~np.isfinite(arr) & self._finite_required
         if inf.any():
             bad = [self.names()[i] for i in np.nonzero(inf)[0]]
             raise InputError(name, f"must be finite but for the thrust bounds, got inf in {bad}")
