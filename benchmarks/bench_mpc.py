@@ -12,9 +12,11 @@ unlike the model (``draw_plant`` seed 1), perfect sensors:
   (``expand``, the same quadratic tracking objective and weights, |f| <= 40
   N, warm-started from the shifted previous solution), as a user would.
 
-A row ``rti, the lag learnt`` runs the real-time iteration with the estimator that
-learns the thrust lag (``estimate_thrust_lag``), a row ``rti, numbers and lag learnt``
-with the one that learns the plant's numbers too (``estimate_params=mismatch_params()``).
+The rows ``rti`` and ``sqp`` run with closed_loop's default estimator, which learns the
+plant's numbers and its thrust lag (until 2026-12-25, commit effd814, the plain filter, and
+this row was ``rti, numbers and lag learnt``); a row ``rti, the plain filter`` runs the
+real-time iteration with the filter that learns neither, a row ``rti, the lag learnt`` with
+the one that learns the lag alone.
 
 Per step: the first step, the median and the 99th percentile of the
 controller's wall time, and the ratio of the plain controller's median to
@@ -233,8 +235,16 @@ class KnownCurrent:
     def __init__(self, inner: NonlinearMPC, current: np.ndarray) -> None:
         self.inner, self.current = inner, np.asarray(current, dtype=float)
 
-    def __getattr__(self, name: str) -> Any:
+    def __getattr__(self, name: str) -> Any:  # set_params, params, describe: the inner's
         return getattr(self.inner, name)
+
+    @property
+    def reference(self) -> Any:
+        return self.inner.reference
+
+    @reference.setter
+    def reference(self, value: Any) -> None:  # closed_loop's threshold reaches the NMPC
+        self.inner.reference = value
 
     def control(self, t: float, x_hat: Any, current: Any = None, current_std: Any = None) -> Any:
         return self.inner.control(t, x_hat, self.current, np.zeros(3))

@@ -66,7 +66,6 @@ FLAGS = {
     "plan": "--plan-file",
     "estimate_params": "--estimator-learns",
     "estimate_thrust_lag": "--estimator-learns",
-    "learn": "--estimator-learns",
 }
 """The library's keywords -> their flags."""
 
@@ -115,14 +114,15 @@ def add_flags(cmd: Any) -> None:
     cmd.value("--thrust-offset", help="the plant's thruster offsets o1,o2,o3,o4 (N)")
     cmd.value("--thrust-lag", type=float, help="the plant's thrust time constant (s)")
     cmd.value("--sensors", default="default", help="default, perfect or a sensors TOML file")
-    cmd.value("--estimator-learns", default="numbers,lag",
+    cmd.value("--estimator-learns",
               help="what the estimator learns of the plant as it goes: numbers (its drag, "
                    "added mass, lift, CB height and thruster gains, as factors on the "
                    "controller's, mismatch_params(); the NMPC takes them too, not --method "
                    "lqr) and/or lag (the thrusters' time constant, from a prior of 0.05 s), "
                    "comma-separated, or none (the plain filter: the controller's numbers, the "
                    "thrust at once); default numbers,lag, tuned as a filter that learns the "
-                   "vehicle (LEARNT_MODEL_ERROR, LEARNT_CURRENT_NOISE)")  # fmt: skip
+                   "vehicle (LEARNT_MODEL_ERROR, LEARNT_CURRENT_NOISE), none with --method "
+                   "lqr (which takes neither numbers nor a current)")  # fmt: skip
     cmd.value("--current-threshold", type=float,
               help="current speed (m/s) from which the held heading faces into the estimated "
                    "current (once it is also three standard deviations from still water; not "
@@ -158,7 +158,7 @@ def _learns(given: str) -> frozenset[str]:
     parts = [w.strip() for w in str(given).split(",")]
     if parts == ["none"]:
         return frozenset()
-    if not parts or any(w not in ("numbers", "lag") for w in parts):
+    if any(w not in ("numbers", "lag") for w in parts):
         raise UsageError.for_flag(
             "--estimator-learns",
             f"expected numbers and/or lag (comma-separated) or none, got {given!r}",
@@ -224,7 +224,10 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if method not in ("rti", "sqp", "lqr"):
         raise UsageError.for_flag("--method", f"must be rti, sqp or lqr, got {method!r}")
     check_outputs([("--out", args.out), ("--plot", args.plot)])
-    learns = _learns(args.estimator_learns)
+    given_learns = args.estimator_learns
+    if given_learns is None:  # closed_loop's default: learning buys the LQR nothing
+        given_learns = "none" if method == "lqr" else "numbers,lag"
+    learns = _learns(given_learns)
     given = args.current_threshold
     if given is not None and not (math.isfinite(given) and given >= 0):
         raise UsageError.for_flag(

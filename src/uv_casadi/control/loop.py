@@ -31,7 +31,7 @@ from ..errors import InputError
 from ..model.kinematics import rotation_matrices
 from ..model.vehicle import VehicleModel
 from ..validation import check_instance, check_state
-from .mpc import MpcStep, NonlinearMPC
+from .mpc import MpcStep
 from .reference import DEFAULT_CURRENT_THRESHOLD, LEARNT_CURRENT_THRESHOLD, Reference
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -171,7 +171,8 @@ def _learns_the_vehicle(
     """Whether a filter learns the thrust lag and every number :func:`mismatch_params`
     names for ``model``: what :func:`current_threshold_for` and :func:`default_estimator`'s
     tuning ask of "an estimator that learns the vehicle"."""
-    if estimate_thrust_lag is not True or not isinstance(estimate_params, Mapping):
+    lag = isinstance(estimate_thrust_lag, (bool, np.bool_)) and bool(estimate_thrust_lag)
+    if not lag or not isinstance(estimate_params, Mapping):
         return False  # anything else is not learning (the filter names a bad one at start)
     return bool(estimate_params) and set(mismatch_params(model)) <= set(estimate_params)
 
@@ -234,6 +235,8 @@ class ControlResult(ClosedLoopResult):
         The pose the controller aimed to hold at each time (its reference
         past the plan, the heading into its estimated current).
     reference : Reference or None
+        The reference as run: a ``current_threshold`` of ``None`` filled in
+        with the estimator's (:func:`current_threshold_for`).
     controller : dict
         The controller's description.
     """
@@ -345,12 +348,15 @@ def closed_loop(
         The sensors on board; default ``"default"``.
     estimator : ExtendedKalmanFilter, optional
         Default :func:`default_estimator` of the controller's model, which
-        learns the vehicle (``default_estimator(model, learn=False)`` is the
-        plain filter).  One that estimates the vehicle's numbers
-        (``estimate_params``) hands them to a
-        :class:`~uv_casadi.control.NonlinearMPC` at every step
+        learns the vehicle for a controller that takes its numbers (a
+        :class:`~uv_casadi.control.NonlinearMPC`, or any with ``set_params``
+        and ``params``) and is the plain filter (``learn=False``) for one that
+        does not (a :class:`~uv_casadi.control.TrackingLQR` keeps its own
+        numbers and no current, and would gain nothing but the cost).  One that
+        estimates the vehicle's numbers (``estimate_params``) hands them to such
+        a controller at every step
         (:meth:`~uv_casadi.control.NonlinearMPC.set_params`; its numbers are put
-        back after the run); a :class:`~uv_casadi.control.TrackingLQR` keeps its own.
+        back after the run).
         A reference without a ``current_threshold`` of its own (``None``, the
         default of :meth:`~uv_casadi.control.Reference.hold` and
         :meth:`~uv_casadi.control.Reference.track`) takes this estimator's,
@@ -376,33 +382,32 @@ def closed_loop(
             "controller", f"must be a NonlinearMPC or a TrackingLQR, got {controller!r}"
         )
     model = getattr(controller, "model", None)
+    # a controller that takes the vehicle's numbers (an NMPC, or one that forwards them)
+    takes_numbers = callable(getattr(controller, "set_params", None))
     if estimator is None:
         if model is None:
             raise InputError("estimator", "must be given for a controller without a model")
-        estimator = default_estimator(model, x0)
-    # a reference without a threshold of its own takes the estimator's, for this run only
+        # learning the vehicle buys a controller that cannot take its numbers nothing
+        estimator = default_estimator(model, x0, learn=takes_numbers)
     reference_before = controller.reference
-    if isinstance(reference_before, Reference) and reference_before.current_threshold is None:
-        controller.reference = replace(
-            reference_before, current_threshold=current_threshold_for(estimator)
-        )
-    reference_used = controller.reference
-    controller.reset()
     steps: list[MpcStep] = []
     held: list[np.ndarray] = []
     ekf = estimator
     n_total = round(t_final / period) if period > 0 else 0
 
     # an NMPC takes the numbers an estimator of them estimates, for this run only
-    adapts = isinstance(controller, NonlinearMPC) and ekf.estimate_params is not None
-    params_before = controller.params if isinstance(controller, NonlinearMPC) else None
+    adapts = takes_numbers and ekf.estimate_params is not None
+    params_before: np.ndarray | None = None
+    if adapts:
+        adaptive: Any = controller  # set_params and params, as a NonlinearMPC's
+        params_before = np.array(adaptive.params, dtype=float)
 
     def law(t: float, _estimate: np.ndarray) -> np.ndarray:
         std = ekf.std_[12 : 12 + ekf.n_current]
         if adapts:
             p = ekf.params_estimate_
-            assert p is not None and isinstance(controller, NonlinearMPC)
-            controller.set_params(p)
+            assert p is not None
+            controller.set_params(p)  # type: ignore[attr-defined]
         step = controller.control(t, ekf.estimate, ekf.current_estimate, std)
         steps.append(step)
         held.append(_held(controller, ekf))
@@ -410,7 +415,15 @@ def closed_loop(
             progress(len(steps), n_total)
         return step.thrust
 
+    reference_used = reference_before
     try:
+        # a reference without a threshold of its own takes the estimator's, for this run only
+        if isinstance(reference_before, Reference) and reference_before.current_threshold is None:
+            reference_used = replace(
+                reference_before, current_threshold=current_threshold_for(estimator)
+            )
+            controller.reference = reference_used
+        controller.reset()
         base = run_closed_loop(plant, sensors, ekf, law, t_final, period=period, x0=x0,
                                seed=seed)  # fmt: skip
         held.append(_held(controller, ekf))
@@ -418,9 +431,10 @@ def closed_loop(
         meta["controller"] = controller.describe()
     finally:
         if adapts:  # the controller's numbers as they were before the run
-            assert isinstance(controller, NonlinearMPC) and params_before is not None
-            controller.set_params(params_before)
-        controller.reference = reference_before
+            assert params_before is not None
+            controller.set_params(params_before)  # type: ignore[attr-defined]
+        if controller.reference is reference_used:  # not one set during the run
+            controller.reference = reference_before
     return ControlResult(
         t=base.t, truth=base.truth, current=base.current, estimate=base.estimate,
         covariance=base.covariance, thrust=base.thrust, state_names=base.state_names,
@@ -439,7 +453,7 @@ def default_estimator(
     *,
     learn: bool = True,
     thrust_time_constant: float | None = None,
-    estimate_thrust_lag: bool | None = None,
+    estimate_thrust_lag: bool | np.bool_ | None = None,
     estimate_params: dict[str, float] | None = None,
     model_error: tuple[float, float] | None = None,
     current_noise: float | None = None,
@@ -469,7 +483,7 @@ def default_estimator(
     (the default until 2026-12-25): the model's numbers, the thrust at once,
     :data:`MISMATCH_MODEL_ERROR` (20 % of both parts) and
     :data:`~uv_casadi.closedloop.DEFAULT_CURRENT_NOISE`; in the Monte Carlo's
-    currents 66 and 78 of 100 runs succeed with it, 91 and 88 with the
+    currents 66 and 78 of 100 runs succeed with it, 91 and 90 with the
     learning one (perfect and default sensors; docs/mpc.md).
 
     Parameters
@@ -521,6 +535,12 @@ def default_estimator(
         raise InputError("learn", f"must be True or False, got {learn!r}")
     if estimate_thrust_lag is None:
         estimate_thrust_lag = bool(learn)
+    elif isinstance(estimate_thrust_lag, (bool, np.bool_)):
+        estimate_thrust_lag = bool(estimate_thrust_lag)
+    else:
+        raise InputError(
+            "estimate_thrust_lag", f"must be True, False or None, got {estimate_thrust_lag!r}"
+        )
     if estimate_params is None and learn:
         estimate_params = mismatch_params(model)
     learns = _learns_the_vehicle(model, estimate_thrust_lag, estimate_params)

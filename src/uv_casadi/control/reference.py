@@ -58,7 +58,7 @@ estimate_params=mismatch_params(model))``): its model's errors are in its states
 spread is honest and three standard deviations decide.  Its spurious current in still
 water after the transit is at most 3.5 mm/s with perfect sensors and 14.8 with the
 default ones (``bench_mpc.py --skip-speed --current-speed 0``, ``--estimator-learns
-numbers,lag`` its default; commit 7f4b367 and the same at COMMIT, the filter tuned by
+numbers,lag`` its default; commit 7f4b367 and the same at effd814, the filter tuned by
 ``LEARNT_MODEL_ERROR`` and ``LEARNT_CURRENT_NOISE``; 9.7 and 16.7 at 0accd15),
 and none of those 100 plants turns into it; in some currents of 0.013-0.04 m/s (perfect
 sensors) the hull faces into water it would otherwise be pushed sideways by
@@ -242,7 +242,8 @@ class Reference:
         """The pose held past the plan, its heading into ``current`` where that is strong enough.
 
         Strong enough: a horizontal speed above ``threshold`` (m/s), by default the
-        reference's ``current_threshold``; a controller that has decided already (its
+        reference's :attr:`threshold` (its ``current_threshold``, 0.04 m/s where that is
+        ``None``); a controller that has decided already (its
         hysteresis, the estimate's spread) passes its decision as ``current`` (zeros for
         "not facing") with ``threshold=0``.
         """

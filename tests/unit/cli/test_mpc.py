@@ -86,7 +86,7 @@ def test_mpc_estimate_lag_learns_the_plant_s_thrust_lag(capsys: pytest.CaptureFi
     assert report["estimated_param_factors"] is None
     assert report["hold_position_error_m"] < 0.1
     plain = run(capsys, "mpc", *SHORT, "--estimator-learns", "none", "--json")
-    assert plain.code == 0 and plain.json()["estimated_thrust_time_constant_s"] is None
+    assert plain.code == 0 and plain.json()["estimated_param_factors"] is None
 
 
 @pytest.mark.slow
@@ -178,7 +178,11 @@ def test_mpc_method_lqr_runs_the_baseline_and_judges_it_on_the_pose_it_holds(
         rows = list(csv.reader(fh))
     held = np.array([[float(r[rows[0].index("held_psi")])] for r in rows[1:]])
     assert np.allclose(held, np.radians(10.0))  # SHORT's target yaw, all along
-    assert json.loads(Path(f"{out}.json").read_text())["controller"]["controller"] == "lqr"
+    side = json.loads(Path(f"{out}.json").read_text())
+    assert side["controller"]["controller"] == "lqr"
+    # the LQR takes neither numbers nor a current: by default its estimator is the plain one
+    assert side["estimator"]["estimate_thrust_lag"] is False
+    assert report["estimated_param_factors"] is None
 
 
 @pytest.mark.parametrize(

@@ -232,16 +232,16 @@ def test_a_transit_s_spurious_current_does_not_turn_the_hull_in_still_water(
     plant, drawn = draw_plant(model.params, 7, Mismatch(), disturbance=CALM)
     assert drawn["current"] == [0.0, 0.0, 0.0]
     refs = {0.03: Reference.track(plan, current_threshold=0.03), None: Reference.track(plan)}
+    mpcs = {threshold: NonlinearMPC(model, ref) for threshold, ref in refs.items()}
     runs = {
-        threshold: closed_loop(NonlinearMPC(model, ref), plant, sensors="perfect",
-                               t_final=40.0, period=0.1, seed=7,
-                               estimator=default_estimator(model, learn=False))
-        for threshold, ref in refs.items()
+        threshold: closed_loop(mpc, plant, sensors="perfect", t_final=40.0, period=0.1,
+                               seed=7, estimator=default_estimator(model, learn=False))
+        for threshold, mpc in mpcs.items()
     }  # fmt: skip
-    # the plain filter's threshold: a reference without its own takes the estimator's
+    # the plain filter's threshold: a reference without its own takes the estimator's ...
     used = runs[None].reference
     assert used is not None and used.current_threshold == DEFAULT_CURRENT_THRESHOLD
-    assert refs[None].current_threshold is None  # ... for the run only
+    assert mpcs[None].reference is refs[None]  # ... for the run only
     spurious = float(np.hypot(*runs[None].estimate[-1, 12:14]))
     assert 0.025 < spurious < 0.04
     _, att_old = runs[0.03].hold_error(30.0, TARGET)

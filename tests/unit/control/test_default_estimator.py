@@ -189,13 +189,21 @@ def test_default_estimator_tunes_the_filter_that_learns_the_vehicle_by_what_is_l
     assert theirs.current_noise == LEARNT_CURRENT_NOISE
     # not learning (empty, not a dict, a lag flag that is not True): the others' tuning, and
     # the filter, not the tuning rule, names what is wrong when it starts
-    for lag, params, name in ((True, {}, "estimate_params"), (True, 5, "estimate_params"),
-                              (1, every, "estimate_thrust_lag")):  # fmt: skip
+    for lag, params, name in ((True, {}, "estimate_params"), (True, 5, "estimate_params")):
         odd = default_estimator(model, estimate_thrust_lag=lag, estimate_params=params)  # type: ignore[arg-type]
         assert tuple(odd.model_error) == MISMATCH_MODEL_ERROR
         with pytest.raises(InputError) as err:
             odd.start(0.0, sensors=SensorSuite.perfect())
         assert err.value.argument == name
+    # a lag flag is True, False (numpy's too) or None, named at once otherwise
+    for flag in (1, "yes", 0.0):
+        with pytest.raises(InputError, match="True, False or None") as err:
+            default_estimator(model, estimate_thrust_lag=flag)  # type: ignore[arg-type]
+        assert err.value.argument == "estimate_thrust_lag"
+    numpy_flag = default_estimator(model, estimate_thrust_lag=np.True_, estimate_params=every)
+    assert numpy_flag.estimate_thrust_lag is True
+    assert tuple(numpy_flag.model_error) == LEARNT_MODEL_ERROR
+    assert current_threshold_for(numpy_flag) == LEARNT_CURRENT_THRESHOLD
     mine = default_estimator(model, estimate_thrust_lag=True, estimate_params=every,
                              model_error=(0.3, 0.1), current_noise=0.001)  # fmt: skip
     assert tuple(mine.model_error) == (0.3, 0.1) and mine.current_noise == 0.001
@@ -227,3 +235,63 @@ def test_mismatch_params_leaves_out_what_is_zero_in_the_model() -> None:
     with pytest.raises(InputError) as err:
         mismatch_params("full")  # type: ignore[arg-type]
     assert err.value.argument == "model"
+
+
+def test_closed_loop_puts_the_reference_back_and_serves_a_forwarding_controller() -> None:
+    """The reference a run filled in with its estimator's threshold is the controller's own
+    again after the run, also when the run raises (here from ``progress``), and so are its
+    numbers.  A controller that forwards ``reference``, ``set_params`` and ``params`` to an
+    NMPC (as ``bench_mpc.py --oracle``'s does) gets the learnt numbers at every step and its
+    NMPC the threshold; a TrackingLQR, which takes neither numbers nor a current, gets the
+    plain filter by default (learning would buy it nothing but the cost)."""
+    from uv_casadi.control import DEFAULT_CURRENT_THRESHOLD, TrackingLQR
+
+    model = build_model(terms="full")
+    reference = Reference.hold([1.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    mpc = NonlinearMPC(model, reference, intervals=10)
+    plant, _ = draw_plant(model.params, 1, disturbance=(0.0,) * 6)
+
+    def boom(k: int, n: int) -> None:
+        if k == 3:
+            assert mpc.reference.current_threshold == LEARNT_CURRENT_THRESHOLD  # the run's
+            assert np.any(mpc.params != np.asarray(model.p))  # the learnt numbers
+            raise RuntimeError("stop here")
+
+    with pytest.raises(RuntimeError, match="stop here"):
+        closed_loop(mpc, plant, sensors="perfect", t_final=1.0, seed=2, progress=boom)
+    assert mpc.reference is reference
+    np.testing.assert_array_equal(mpc.params, np.asarray(model.p))
+
+    class Forwarding:
+        """An NMPC behind a wrapper: what it does not have is the NMPC's."""
+
+        def __init__(self, inner: NonlinearMPC) -> None:
+            self.inner = inner
+            self.calls = 0
+
+        def __getattr__(self, name: str) -> object:
+            return getattr(self.inner, name)
+
+        @property
+        def reference(self) -> Reference:
+            return self.inner.reference
+
+        @reference.setter
+        def reference(self, value: Reference) -> None:
+            self.inner.reference = value
+
+        def set_params(self, p: object) -> None:
+            self.calls += 1
+            self.inner.set_params(p)
+
+    wrapped = Forwarding(mpc)
+    run = closed_loop(wrapped, plant, sensors="perfect", t_final=1.0, seed=2)  # type: ignore[arg-type]
+    assert wrapped.calls == 10 + 1  # ten steps, then the NMPC's own numbers back
+    assert run.controller["held_heading"]["current_threshold"] == LEARNT_CURRENT_THRESHOLD
+    assert mpc.reference is reference and "reference" not in vars(wrapped)
+    lqr = TrackingLQR(model, reference)
+    baseline = closed_loop(lqr, plant, sensors="perfect", t_final=1.0, seed=2)
+    assert baseline.meta["estimator"]["estimate_thrust_lag"] is False
+    assert baseline.meta["estimator"]["model_error"] == list(MISMATCH_MODEL_ERROR)
+    assert baseline.reference is not None
+    assert baseline.reference.current_threshold == DEFAULT_CURRENT_THRESHOLD

@@ -94,3 +94,23 @@ def test_hold_names_a_bad_turn_rate() -> None:
         with pytest.raises(InputError) as err:
             Reference.hold(TARGET, turn_rate=bad)
         assert err.value.argument == "turn_rate"
+
+
+def test_a_reference_without_a_threshold_holds_the_plain_filter_s_when_driven_by_hand() -> None:
+    """``current_threshold=None`` (the default) is the estimator's: closed_loop fills it in;
+    driven by hand, ``threshold`` and ``held_pose`` take DEFAULT_CURRENT_THRESHOLD (0.04
+    m/s), which holds for any estimator.  A given one is kept, and a bad one is named."""
+    from uv_casadi.control import DEFAULT_CURRENT_THRESHOLD
+
+    ref = Reference.hold(TARGET)
+    assert ref.current_threshold is None and ref.threshold == DEFAULT_CURRENT_THRESHOLD == 0.04
+    east = np.array([0.0, -1.0, 0.0])
+    assert ref.held_pose(0.039 * east)[5] == TARGET[5]  # under 0.04 m/s: the target's
+    assert ref.held_pose(0.041 * east)[5] == pytest.approx(heading_into_current(east))
+    mine = Reference.hold(TARGET, current_threshold=0.01)
+    assert mine.threshold == 0.01
+    assert mine.held_pose(0.02 * east)[5] == pytest.approx(heading_into_current(east))
+    for bad in (-1.0, float("nan"), "fast"):
+        with pytest.raises(InputError) as err:
+            Reference.hold(TARGET, current_threshold=bad)  # type: ignore[arg-type]
+        assert err.value.argument == "current_threshold"
