@@ -107,6 +107,19 @@ saturated): its states are then simulated afresh from its first node under its t
 the step takes damped Gauss-Newton iterations with a line search on the simulated cost
 (as the first step does, at most ``max_iterations``) rather than one full step, and it is
 flagged ``"reseeded"`` (or ``"budget"`` where those iterations do not converge)."""
+SQP_TOLERANCE = 0.01
+"""Default ``tolerance`` (N) of ``method="sqp"``: a step has converged when no thrust of its
+horizon changes by more than this (a 4000th of the paper's 40 N).  Gauss-Newton converges
+only linearly where the tracking residuals are not zero: holding at rest it contracts by
+about 0.75 an iteration, and with an estimator that learns the vehicle (closed_loop's
+default) the numbers move at every step, so a step starts some 0.03 N from its solution.
+At 1e-3 N (before 2026-12-25) ten iterations did not reach it on 120 of the 400 steps of
+``bench_mpc.py``'s ``sqp`` row, each flagged ``"budget"``, for thrusts a few mN from the
+converged ones."""
+FIRST_STEP_TOLERANCE = 1e-3
+"""The convergence of a run's first step and of a reseeded one (N, or ``tolerance`` if
+smaller): from a guess, not a previous solution, they are iterated further, whatever the
+method."""
 HEADING_ACCEPT_SIGMAS = 3.0
 """The held heading turns to face the estimated current once the estimate lies this many
 standard deviations from still water (the distance of its horizontal components, each in
@@ -173,7 +186,9 @@ class MpcOptions:
     first_iterations : int
         SQP iterations allowed at the first step of a run.
     tolerance : float
-        ``"sqp"`` stops when no thrust changes by more than this (N).
+        ``"sqp"`` stops when no thrust changes by more than this (N);
+        default 0.01 (``SQP_TOLERANCE``).  The first step of a run and
+        a reseeded one iterate to at most ``FIRST_STEP_TOLERANCE``.
     deadline : float or None
         Wall-clock budget of a step (s); ``None``: none (seeded runs are
         then the same on every machine).
@@ -208,7 +223,7 @@ class MpcOptions:
     method: str = "rti"
     max_iterations: int = 10
     first_iterations: int = 30
-    tolerance: float = 1e-3
+    tolerance: float = SQP_TOLERANCE
     deadline: float | None = None
     thrust_min: Any = -40.0
     thrust_max: Any = 40.0
@@ -1598,6 +1613,9 @@ class NonlinearMPC:
         budget = opts.first_iterations if prep["first"] else (
             1 if opts.method == "rti" and not prep["reseeded"] else opts.max_iterations
         )  # fmt: skip
+        tolerance = opts.tolerance
+        if prep["first"] or prep["reseeded"]:  # from a guess: further
+            tolerance = min(tolerance, FIRST_STEP_TOLERANCE)
         status = STATUS_OK
         iterations = 0
         fallback_U = U
@@ -1628,7 +1646,7 @@ class NonlinearMPC:
             else:
                 U = U + du.reshape(N, m)
                 X = X + self._state_change(cond, e0, du)
-            if float(np.abs(du).max(initial=0.0)) < opts.tolerance:
+            if float(np.abs(du).max(initial=0.0)) < tolerance:
                 converged = True
                 break
             if opts.deadline is not None and (

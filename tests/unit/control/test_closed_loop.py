@@ -404,3 +404,36 @@ def test_the_estimator_that_learns_the_numbers_faces_the_water_the_current_alone
         _, att_plain = runs[False].hold_error(30.0, allowed)
         assert math.degrees(att_plain) > 2.0
     assert runs[True].meta["estimator"]["param_factors_estimate"] == factors
+
+
+def test_full_re_solves_converge_within_their_budget_while_the_numbers_are_learnt(
+    model: VehicleModel, plan: PlanResult
+) -> None:
+    """``method="sqp"`` on ``bench_mpc.py``'s speed plant (seed 1, perfect sensors), with
+    closed_loop's default estimator, whose learnt numbers reach the NMPC at every step: each
+    step starts some 0.03 N from its solution and Gauss-Newton contracts by about 0.75 an
+    iteration at rest, so at the old tolerance of 1e-3 N the budget of 10 ran out from 25 s on
+    (flagged ``"budget"``: 15 steps to 27 s, 120 of 400 over 40 s).  At SQP_TOLERANCE (0.01 N)
+    every step converges (a median 4.1 ms a step against 6.5), the thrusts within 0.18 N of
+    those of 1e-3 N (a median 1e-5 N), the paths within 1 mm, the hold the same (0.013 m,
+    0.17 deg over 22-27 s)."""
+    from uv_casadi.control.mpc import FIRST_STEP_TOLERANCE, SQP_TOLERANCE
+
+    assert SQP_TOLERANCE == 0.01 and FIRST_STEP_TOLERANCE == 1e-3
+    runs = {}
+    for tol in (SQP_TOLERANCE, FIRST_STEP_TOLERANCE):
+        plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
+        mpc = NonlinearMPC(model, Reference.track(plan), method="sqp", tolerance=tol)
+        runs[tol] = closed_loop(mpc, plant, sensors="perfect", t_final=27.0, seed=1)
+    assert runs[FIRST_STEP_TOLERANCE].meta["estimator"]["estimate_thrust_lag"] is True
+    assert runs[FIRST_STEP_TOLERANCE].n_flagged > 0  # the old tolerance ran out of budget
+    assert set(runs[FIRST_STEP_TOLERANCE].status) == {"ok", "budget"}
+    new = runs[SQP_TOLERANCE]
+    assert new.n_flagged == 0 and new.iterations.max() < 10
+    for run in runs.values():
+        pos, att = run.hold_error(22.0, TARGET)
+        assert pos < 0.05 and math.degrees(att) < 1.0
+    # the first step iterates to FIRST_STEP_TOLERANCE either way: the runs start alike
+    np.testing.assert_array_equal(new.thrust[0], runs[FIRST_STEP_TOLERANCE].thrust[0])
+    assert np.abs(new.thrust - runs[FIRST_STEP_TOLERANCE].thrust).max() < 0.5
+    assert np.abs(new.truth[:, :3] - runs[FIRST_STEP_TOLERANCE].truth[:, :3]).max() < 0.005
