@@ -58,7 +58,9 @@ current's speed times tan(1 deg) across it.
 Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_mpc.py`` (``--quick``:
 fewer steps of the plain controller and 10 Monte Carlo runs; ``--runs N``;
 ``--periods 0.1,0.2``: this package's control periods (s), the default;
-``--speed-only``: the speed table alone, no Monte Carlo; ``--skip-speed``: the
+``--speed-only``: the speed table alone, no Monte Carlo; ``--rounds R``: after it, R
+rounds of the closed loop with the learning and the plain estimator in turn, and each
+round's ratio, which a shared machine's load moves less than either; ``--skip-speed``: the
 Monte Carlo alone; ``--plan-time S``: the Monte Carlo's plan, 10 s by default;
 ``--current-speed``, ``--differences``, ``--estimator-knows``,
 ``--estimator-learns`` as above; ``--current-threshold S``: the held heading's speed
@@ -227,6 +229,25 @@ def time_package(
             "p99": float(np.percentile(st[1:], 99)), "realtime": t_final / wall,
             "cpu_realtime": t_final / cpu, "feedback": float(np.median(res.feedback_time[1:])),
             "flagged": res.n_flagged}  # fmt: skip
+
+
+def interleaved(model: Any, plan: Any, period: float, rounds: int) -> None:
+    """``--rounds``: the ``rti`` closed loop with the learning and the plain estimator, in
+    turn, ``rounds`` times; each speed, the medians and each round's ratio printed."""
+    speeds: dict[tuple[str, ...], list[float]] = {LEARNS: [], (): []}
+    for _ in range(rounds):
+        for learns in speeds:
+            speeds[learns].append(time_package(model, plan, "rti", 40.0, period,
+                                               learns=learns)["realtime"])  # fmt: skip
+    learnt, plain = (np.array(speeds[k]) for k in (LEARNS, ()))
+    print(f"\n{rounds} rounds at {period:g} s, the closed loop vs real time, interleaved:")
+    print(f"  learning (default): {' '.join(f'{v:.1f}' for v in learnt)}; median "
+          f"{np.median(learnt):.1f}x")  # fmt: skip
+    print(f"  plain filter:       {' '.join(f'{v:.1f}' for v in plain)}; median "
+          f"{np.median(plain):.1f}x")  # fmt: skip
+    ratio = learnt / plain
+    print(f"  learning / plain per round: {' '.join(f'{v:.2f}' for v in ratio)}; median "
+          f"{np.median(ratio):.2f}")  # fmt: skip
 
 
 class KnownCurrent:
@@ -417,6 +438,11 @@ def main() -> None:
                          "(the rows of the first are named rti, sqp; the plain controller "
                          "always runs at 0.1 s)")  # fmt: skip
     ap.add_argument("--speed-only", action="store_true", help="no Monte Carlo (as --runs 0)")
+    ap.add_argument("--rounds", type=int, default=0,
+                    help="after the speed table, this many rounds of the closed loop at the "
+                         "first period with the default (learning) estimator then the plain "
+                         "filter, interleaved: each round's speeds, their medians and the "
+                         "ratio per round (a shared machine's load moves both alike)")  # fmt: skip
     ap.add_argument("--oracle", action="store_true",
                     help="Monte Carlo with the true current told to the controller")  # fmt: skip
     ap.add_argument("--current-speed", type=float, default=0.3,
@@ -471,6 +497,8 @@ def main() -> None:
     if given is not None and not (math.isfinite(given) and given >= 0):
         ap.error("--current-threshold: expected a finite speed >= 0 (m/s), got "
                  f"{args.current_threshold}")  # fmt: skip
+    if args.rounds < 0:
+        ap.error(f"--rounds: expected a count >= 0, got {args.rounds}")
     if not (math.isfinite(args.attitude_scale) and args.attitude_scale > 0):
         ap.error(f"--attitude-scale: expected a finite factor > 0, got {args.attitude_scale}")
     if args.current_speed < 0:
@@ -523,6 +551,8 @@ def main() -> None:
                 print(f"{name}: feedback phase (state in, thrust out) median "
                       f"{1e3 * r['feedback']:.3f} ms, flagged steps {r['flagged']}, closed loop "
                       f"{r['cpu_realtime']:.1f}x real time in CPU time")  # fmt: skip
+        if args.rounds:
+            interleaved(model, plan, periods[0], args.rounds)
         try:
             load = " ".join(f"{v:.2f}" for v in os.getloadavg())
         except OSError:
