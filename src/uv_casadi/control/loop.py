@@ -375,6 +375,14 @@ def closed_loop(
     Returns
     -------
     ControlResult
+
+    Notes
+    -----
+    The controller is changed for the run (the reference's threshold filled
+    in, the learnt numbers set at every step) and put back after it, also
+    when the run raises: run one closed loop at a time on a controller (two
+    threads, or a closed loop inside another's ``progress``, would share its
+    state).
     """
     check_instance("plant", plant, Plant)
     if not hasattr(controller, "control") or not hasattr(controller, "reference"):
