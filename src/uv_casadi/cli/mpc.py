@@ -203,7 +203,6 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         Reference,
         TrackingLQR,
         closed_loop,
-        current_threshold_for,
         default_estimator,
         mismatch_params,
     )
@@ -284,11 +283,8 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         model, learn=False, estimate_thrust_lag="lag" in learns,
         estimate_params=mismatch_params(model) if "numbers" in learns else None,
     )  # fmt: skip
-    threshold = args.current_threshold
-    if threshold is None:  # the estimator's (a given one is checked at the start)
-        threshold = current_threshold_for(estimator)
-    try:
-        reference = Reference.track(plan, current_threshold=threshold)
+    try:  # no --current-threshold: None, closed_loop's (the estimator's) for the run
+        reference = Reference.track(plan, current_threshold=args.current_threshold)
     except InputError as exc:
         raise usage_error(exc, {"plan": "--plan-file"}, fallback="--plan-file") from None
     options = MpcOptions(
@@ -323,7 +319,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         "plan_cost": plan_cost, "plan_file": args.plan_file,
     }  # fmt: skip
     record = sidecar_record(
-        argv, model, controller=controller.describe(), plant=result.meta.get("plant"),
+        argv, model, controller=result.controller, plant=result.meta.get("plant"),
         estimator=result.meta.get("estimator"), target=target.tolist(), result=summary,
     )  # fmt: skip
     written = []

@@ -1330,7 +1330,7 @@ class NonlinearMPC:
         """
         wall0 = time.perf_counter()
         c = np.zeros(3) if current is None else np.asarray(current, dtype=float).reshape(3)
-        raw = c.copy()  # the estimator's own, against its spread
+        raw = c  # the estimator's own, against its spread (not written to)
         tau = self.options.current_filter
         if self._current is None or self._t is None or tau == 0:
             self._current = c.copy()
