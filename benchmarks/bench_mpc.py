@@ -41,7 +41,10 @@ For comparison the success against the pose the controller itself holds
 (the heading into the current it *estimates*) is printed too.  ``--oracle``
 gives the controller the true current instead of the estimator's (its
 heading into it in any current): what the controller does with the water
-known, the ceiling an estimator could reach.  Where the misses come from:
+known, the ceiling an estimator could reach.  Each miss is printed axis by axis
+(:meth:`uv_casadi.control.ControlResult.hold_error_parts`: along and across the allowed
+heading, depth, roll, pitch, yaw, and the hull's largest speed, which shows a hold that
+oscillates).  Where the misses come from:
 ``--differences drag,lag`` keeps only those of the plant's differences from the
 model (``none``: the current alone; the same seeds, so the same currents);
 ``--estimator-knows numbers,lag`` tells the estimator the plant's numbers
@@ -68,7 +71,9 @@ threshold, default the estimator's (``LEARNT_CURRENT_THRESHOLD`` learning number
 ``DEFAULT_CURRENT_THRESHOLD`` otherwise); ``--sea``: the plants with the default random
 disturbance the estimator assumes, calm otherwise; ``--attitude-scale K``: the
 controller's attitude weights ``DEFAULT_WEIGHTS["attitude"]`` times K, the position's
-kept, to measure how the hold trades one against the other).
+kept, to measure how the hold trades one against the other; ``--position-scale K`` the same
+for the position's; ``--horizon S`` and ``--intervals N``: the Monte Carlo's controller's
+horizon, ``MpcOptions``' 40 intervals over 8 s by default, the speed rows' always).
 One BLAS thread: the controller's matrices are small, and a second thread
 only contends with the plant on a 2-core machine.
 """
@@ -329,13 +334,23 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
                 current_speed: float = 0.3, differences: tuple[str, ...] = DIFFERENCES,
                 knows: tuple[str, ...] = (), learns: tuple[str, ...] = LEARNS,
                 threshold: float | None = None, sea: bool = False,
-                attitude_scale: float = 1.0) -> None:  # fmt: skip
+                attitude_scale: float = 1.0, position_scale: float = 1.0,
+                horizon: float | None = None, intervals: int | None = None) -> None:  # fmt: skip
     tol = (0.05, 1.0) if sensors == "perfect" else (0.2, 3.0)
-    weights = {"attitude": tuple(attitude_scale * w for w in DEFAULT_WEIGHTS["attitude"])}
+    weights = {
+        "attitude": tuple(attitude_scale * w for w in DEFAULT_WEIGHTS["attitude"]),
+        "position": tuple(position_scale * w for w in DEFAULT_WEIGHTS["position"]),
+    }
+    grid: dict[str, Any] = {}  # the controller's horizon: MpcOptions' unless given
+    if horizon is not None:
+        grid["horizon"] = horizon
+    if intervals is not None:
+        grid["intervals"] = intervals
     disturbance = DEFAULT_DISTURBANCE if sea else CALM
     if threshold is None:  # the estimator's (current_threshold_for): the plants' alike
         threshold = current_threshold_for(learning_estimator(model, learns))
     rows = []
+    parts: list[dict[str, float]] = []
     taus: list[float] = []
     factor_errors: list[list[float]] = []
     wall0 = time.perf_counter()
@@ -344,7 +359,7 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
         plant, drawn = draw_plant(model.params, i, mismatch, disturbance=disturbance)
         current = np.asarray(drawn["current"], dtype=float)
         ref = Reference.track(plan, current_threshold=0.0 if oracle else threshold)
-        mpc: Any = NonlinearMPC(model, ref, weights=weights)
+        mpc: Any = NonlinearMPC(model, ref, weights=weights, **grid)
         if oracle:
             mpc = KnownCurrent(mpc, current)
         ekf = estimator_for(model, plant, knows, learns)
@@ -355,6 +370,7 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
             got = res.meta["estimator"]["param_factors_estimate"]
             factor_errors.append([got[name] - drawn[key] for key, name in LEARNT])
         pos, att = res.hold_error(30.0, allowed_pose(TARGET, current))
+        parts.append(res.hold_error_parts(30.0, allowed_pose(TARGET, current)))
         _, att_held = res.hold_error(30.0)
         speed = float(np.hypot(*current[:2]))
         deg, deg_held = math.degrees(att), math.degrees(att_held)
@@ -379,6 +395,10 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
         diffs += ", the plant's random disturbance (DEFAULT_DISTURBANCE, the estimator's own)"
     if attitude_scale != 1.0:
         diffs += f"; the controller's attitude weights x {attitude_scale:g}"
+    if position_scale != 1.0:
+        diffs += f"; the controller's position weights x {position_scale:g}"
+    if grid:
+        diffs += "; the controller's " + ", ".join(f"{k} {v:g}" for k, v in grid.items())
     print(f"\nMonte Carlo, {runs} plants, sensors {sensors}, {who}, currents up to "
           f"{current_speed:g} m/s, the plant's differences from the model: {diffs}, "
           f"{time.perf_counter() - wall0:.0f} s:")  # fmt: skip
@@ -422,6 +442,18 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
         print(f"  the estimated thrust lag at the end: median {np.median(taus):.4f} s, "
               f"{min(taus):.4f}-{max(taus):.4f} s")  # fmt: skip
     print(f"  flagged steps in all: {int(arr[:, 4].sum())}")
+    misses = np.flatnonzero(~ok)
+    if misses.size:
+        print("  the misses axis by axis over 30-40 s (largest; along and across the allowed "
+              "heading; the hull's largest speed):")  # fmt: skip
+        for j in misses:
+            part = parts[j]
+            cm = {k: 100 * part[k] for k in ("along", "across", "depth")}
+            ang = {k: math.degrees(part[k]) for k in ("roll", "pitch", "yaw")}
+            print(f"    run {int(arr[j, 0]):3d} ({arr[j, 1]:.3f} m/s): along {cm['along']:.1f}, "
+                  f"across {cm['across']:.1f}, depth {cm['depth']:.1f} cm; roll "
+                  f"{ang['roll']:.2f}, pitch {ang['pitch']:.2f}, yaw {ang['yaw']:.2f} deg; "
+                  f"speed {1e3 * part['speed']:.0f} mm/s")  # fmt: skip
 
 
 def main() -> None:
@@ -470,6 +502,15 @@ def main() -> None:
                     help="the Monte Carlo's controller with its attitude weights "
                          "(DEFAULT_WEIGHTS) times this factor, the position's kept "
                          "(default 1)")  # fmt: skip
+    ap.add_argument("--position-scale", type=float, default=1.0,
+                    help="the Monte Carlo's controller with its position weights times this "
+                         "factor (default 1)")  # fmt: skip
+    ap.add_argument("--horizon", type=float, default=None,
+                    help="the Monte Carlo's controller's horizon (s; default MpcOptions', "
+                         "8; the speed rows keep 40 intervals over 8 s)")  # fmt: skip
+    ap.add_argument("--intervals", type=int, default=None,
+                    help="the Monte Carlo's controller's intervals over its horizon (default "
+                         "MpcOptions', 40)")  # fmt: skip
     ap.add_argument("--plan-time", type=float, default=10.0,
                     help="length (s) of the Monte Carlo's plan to the target (default 10; "
                          "the speed rows always track the 20 s plan)")  # fmt: skip
@@ -501,6 +542,12 @@ def main() -> None:
         ap.error(f"--rounds: expected a count >= 0, got {args.rounds}")
     if not (math.isfinite(args.attitude_scale) and args.attitude_scale > 0):
         ap.error(f"--attitude-scale: expected a finite factor > 0, got {args.attitude_scale}")
+    if not (math.isfinite(args.position_scale) and args.position_scale > 0):
+        ap.error(f"--position-scale: expected a finite factor > 0, got {args.position_scale}")
+    if args.horizon is not None and not (math.isfinite(args.horizon) and args.horizon > 0):
+        ap.error(f"--horizon: expected a finite time > 0 (s), got {args.horizon}")
+    if args.intervals is not None and args.intervals < 1:
+        ap.error(f"--intervals: expected a count >= 1, got {args.intervals}")
     if args.current_speed < 0:
         ap.error(f"--current-speed: expected a speed >= 0 (m/s), got {args.current_speed}")
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
@@ -566,7 +613,8 @@ def main() -> None:
         print(f"\nMonte Carlo plan: {args.plan_time:g} s to the target, 100 intervals")
         monte_carlo(model, mc_plan, runs, args.sensors, args.oracle, args.current_speed,
                     differences, knows, learns, args.current_threshold, args.sea,
-                    args.attitude_scale)  # fmt: skip
+                    args.attitude_scale, args.position_scale, args.horizon,
+                    args.intervals)  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -272,6 +272,61 @@ class ControlResult(ClosedLoopResult):
         return (float(self.position_error(target)[sel].max()),
                 float(self.attitude_error(target)[sel].max()))  # fmt: skip
 
+    def hold_error_parts(self, t_from: float, target: Any = None) -> dict[str, float]:
+        """The hold's errors from ``t_from`` (s) to the end, axis by axis: where a miss comes from.
+
+        A finless hull pushes only along its axis, so a hold's error splits
+        into what the thrusters act on (along the hull, depth, pitch, yaw) and
+        what they cannot (across the hull, corrected only by turning and
+        moving, or by the current's push); a hold that oscillates shows as a
+        large speed.
+
+        Parameters
+        ----------
+        t_from : float
+            Start of the window (s), as for :meth:`hold_error`.
+        target : 6 floats, optional
+            [x, y, z, phi, theta, psi] (m, rad) to compare with, e.g.
+            :func:`~uv_casadi.control.allowed_pose`; default: the pose the
+            controller held at each step (:attr:`held_pose`).
+
+        Returns
+        -------
+        dict
+            The largest magnitude over the window of: ``along`` and ``across``
+            (m), the horizontal position error in the frame of the compared
+            pose's heading (``along`` on its nose's direction, ``across`` to
+            starboard); ``depth`` (m, down positive); ``roll``, ``pitch``,
+            ``yaw`` (rad), the Euler angles' differences wrapped to [-pi, pi]
+            (near level, to first order the components of the rotation whose
+            angle is :meth:`hold_error`'s geodesic); ``speed`` (m/s), the
+            hull's speed over ground.
+
+        Raises
+        ------
+        InputError
+            On a ``t_from`` past the run's end.
+        """
+        sel = self.t >= t_from - 1e-9
+        if not np.any(sel):
+            raise InputError("t_from", f"must be at most the run's end {self.t[-1]:g} s")
+        goal = self.held_pose[:, :6] if target is None else np.asarray(target, dtype=float)[:6]
+        goal = np.broadcast_to(goal, (self.t.size, 6))[sel]
+        eta = self.truth[sel, :6]
+        e = eta[:, :3] - goal[:, :3]
+        c, s = np.cos(goal[:, 5]), np.sin(goal[:, 5])
+        angles = np.mod(eta[:, 3:6] - goal[:, 3:6] + np.pi, 2.0 * np.pi) - np.pi
+        parts = {
+            "along": c * e[:, 0] + s * e[:, 1],
+            "across": -s * e[:, 0] + c * e[:, 1],
+            "depth": e[:, 2],
+            "roll": angles[:, 0],
+            "pitch": angles[:, 1],
+            "yaw": angles[:, 2],
+            "speed": np.linalg.norm(self.truth[sel, 6:9], axis=1),
+        }
+        return {name: float(np.abs(v).max()) for name, v in parts.items()}
+
     def solve_time_stats(self) -> dict[str, float]:
         """Median, 99th percentile and largest solve time per step (s)."""
         st = self.solve_time

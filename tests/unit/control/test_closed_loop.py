@@ -122,6 +122,14 @@ def test_holds_position_facing_into_an_unknown_current(
     yaw = result.truth[result.t >= 30.0, 5]
     off = np.abs((yaw - into + np.pi) % (2 * np.pi) - np.pi)
     assert math.degrees(off.max()) < 1.5
+    # the same hold axis by axis: its yaw is the heading's error above, and the largest
+    # distance lies between the largest of its parts and their norm
+    parts = result.hold_error_parts(30.0, allowed_pose(TARGET, current))
+    assert parts["yaw"] == pytest.approx(off.max(), abs=1e-12)
+    lin = np.array([parts["along"], parts["across"], parts["depth"]])
+    assert lin.max() <= pos + 1e-12
+    assert pos <= np.linalg.norm(lin) + 1e-12
+    assert max(parts["roll"], parts["pitch"], parts["yaw"]) <= att * (1 + 1e-3) + 1e-9
 
 
 def test_nmpc_beats_the_lqr_baseline_in_a_current(model: VehicleModel, plan: PlanResult) -> None:
