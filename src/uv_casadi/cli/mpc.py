@@ -304,11 +304,15 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
     )  # fmt: skip
     hold_from = max(args.t_final - 10.0, 0.0) if args.hold_from is None else args.hold_from
     pos, att = result.hold_error(hold_from)
+    parts = result.hold_error_parts(hold_from)  # the same window and pose, axis by axis
+    by_axis = {f"{k}_m": parts[k] for k in ("along", "across", "depth")}
+    by_axis.update({f"{k}_deg": math.degrees(parts[k]) for k in ("roll", "pitch", "yaw")})
+    by_axis["speed_m_s"] = parts["speed"]
     stats = result.solve_time_stats()
     summary = {
         "status": "ok", "command": "mpc", "method": method,
         "hold_from_s": hold_from, "hold_position_error_m": pos,
-        "hold_attitude_error_deg": math.degrees(att),
+        "hold_attitude_error_deg": math.degrees(att), "hold_error_by_axis": by_axis,
         "solve_time_median_s": stats["median"], "solve_time_p99_s": stats["p99"],
         "solve_time_max_s": stats["max"], "feedback_time_median_s": stats["feedback_median"],
         "flagged_steps": result.n_flagged, "steps": len(result.status),

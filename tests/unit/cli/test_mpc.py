@@ -26,6 +26,15 @@ def test_mpc_writes_the_csv_sidecar_figure_and_json(
     report = ran.json()
     assert report["status"] == "ok" and report["steps"] == 60
     assert report["hold_position_error_m"] < 0.1
+    # the same hold axis by axis: the distance lies between its largest part and their norm
+    axis = report["hold_error_by_axis"]
+    lin = np.array([axis["along_m"], axis["across_m"], axis["depth_m"]])
+    assert lin.max() <= report["hold_position_error_m"] + 1e-12
+    assert report["hold_position_error_m"] <= np.linalg.norm(lin) + 1e-12
+    assert max(axis["roll_deg"], axis["pitch_deg"], axis["yaw_deg"]) <= (
+        report["hold_attitude_error_deg"] * 1.05 + 1e-9  # near level: the geodesic's components
+    )
+    assert 0.0 <= axis["speed_m_s"] < 0.5
     assert report["solve_time_p99_s"] >= report["solve_time_median_s"] > 0
     assert report["max_abs_thrust_n"] <= 40.0
     with open(out, newline="") as fh:

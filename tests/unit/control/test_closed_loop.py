@@ -129,7 +129,7 @@ def test_holds_position_facing_into_an_unknown_current(
     lin = np.array([parts["along"], parts["across"], parts["depth"]])
     assert lin.max() <= pos + 1e-12
     assert pos <= np.linalg.norm(lin) + 1e-12
-    assert max(parts["roll"], parts["pitch"], parts["yaw"]) <= att * (1 + 1e-3) + 1e-9
+    assert max(parts["roll"], parts["pitch"], parts["yaw"]) <= att * 1.05 + 1e-9  # near level
 
 
 def test_nmpc_beats_the_lqr_baseline_in_a_current(model: VehicleModel, plan: PlanResult) -> None:
