@@ -369,8 +369,9 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
         if "numbers" in learns:
             got = res.meta["estimator"]["param_factors_estimate"]
             factor_errors.append([got[name] - drawn[key] for key, name in LEARNT])
-        pos, att = res.hold_error(30.0, allowed_pose(TARGET, current))
-        parts.append(res.hold_error_parts(30.0, allowed_pose(TARGET, current)))
+        allowed = allowed_pose(TARGET, current)
+        pos, att = res.hold_error(30.0, allowed)
+        parts.append(res.hold_error_parts(30.0, allowed))
         _, att_held = res.hold_error(30.0)
         speed = float(np.hypot(*current[:2]))
         deg, deg_held = math.degrees(att), math.degrees(att_held)

@@ -30,7 +30,8 @@ from ..closedloop.sensors import SensorSuite
 from ..errors import InputError
 from ..model.kinematics import rotation_matrices
 from ..model.vehicle import VehicleModel
-from ..validation import check_instance, check_state
+from ..simulation.results import wrap_angle
+from ..validation import check_instance, check_state, check_vector
 from .mpc import MpcStep
 from .reference import DEFAULT_CURRENT_THRESHOLD, LEARNT_CURRENT_THRESHOLD, Reference
 
@@ -266,9 +267,7 @@ class ControlResult(ClosedLoopResult):
 
     def hold_error(self, t_from: float, target: Any = None) -> tuple[float, float]:
         """Largest position (m) and attitude (rad) errors from ``t_from`` (s) to the end."""
-        sel = self.t >= t_from - 1e-9
-        if not np.any(sel):
-            raise InputError("t_from", f"must be at most the run's end {self.t[-1]:g} s")
+        sel = self._window(t_from)
         return (float(self.position_error(target)[sel].max()),
                 float(self.attitude_error(target)[sel].max()))  # fmt: skip
 
@@ -297,7 +296,7 @@ class ControlResult(ClosedLoopResult):
             (m), the horizontal position error in the frame of the compared
             pose's heading (``along`` on its nose's direction, ``across`` to
             starboard); ``depth`` (m, down positive); ``roll``, ``pitch``,
-            ``yaw`` (rad), the Euler angles' differences wrapped to [-pi, pi]
+            ``yaw`` (rad), the Euler angles' differences wrapped (``wrap_angle``)
             (near level, to first order the components of the rotation whose
             angle is :meth:`hold_error`'s geodesic); ``speed`` (m/s), the
             hull's speed over ground.
@@ -305,17 +304,19 @@ class ControlResult(ClosedLoopResult):
         Raises
         ------
         InputError
-            On a ``t_from`` past the run's end.
+            On a ``t_from`` past the run's end, or a ``target`` not of 6 finite numbers.
         """
-        sel = self.t >= t_from - 1e-9
-        if not np.any(sel):
-            raise InputError("t_from", f"must be at most the run's end {self.t[-1]:g} s")
-        goal = self.held_pose[:, :6] if target is None else np.asarray(target, dtype=float)[:6]
-        goal = np.broadcast_to(goal, (self.t.size, 6))[sel]
+        sel = self._window(t_from)
+        if target is None:
+            goal = self.held_pose[sel, :6]
+        else:
+            what = "[x, y, z, phi, theta, psi]"
+            pose = check_vector("target", target, 6, unit="m, rad", what=what)
+            goal = np.broadcast_to(pose, (int(sel.sum()), 6))
         eta = self.truth[sel, :6]
         e = eta[:, :3] - goal[:, :3]
         c, s = np.cos(goal[:, 5]), np.sin(goal[:, 5])
-        angles = np.mod(eta[:, 3:6] - goal[:, 3:6] + np.pi, 2.0 * np.pi) - np.pi
+        angles = wrap_angle(eta[:, 3:6] - goal[:, 3:6])
         parts = {
             "along": c * e[:, 0] + s * e[:, 1],
             "across": -s * e[:, 0] + c * e[:, 1],
@@ -326,6 +327,13 @@ class ControlResult(ClosedLoopResult):
             "speed": np.linalg.norm(self.truth[sel, 6:9], axis=1),
         }
         return {name: float(np.abs(v).max()) for name, v in parts.items()}
+
+    def _window(self, t_from: float) -> np.ndarray:
+        """The rows from ``t_from`` (s) to the end; an InputError naming it past the end."""
+        sel = self.t >= t_from - 1e-9
+        if not np.any(sel):
+            raise InputError("t_from", f"must be at most the run's end {self.t[-1]:g} s")
+        return sel
 
     def solve_time_stats(self) -> dict[str, float]:
         """Median, 99th percentile and largest solve time per step (s)."""

@@ -81,7 +81,11 @@ def test_the_heading_s_error_wraps_across_pi_and_follows_the_held_pose() -> None
     assert res.hold_error_parts(0.0)["along"] == pytest.approx(0.05, abs=1e-12)
 
 
-def test_a_window_past_the_run_s_end_is_named() -> None:
+def test_a_window_past_the_run_s_end_and_a_bad_target_are_named() -> None:
     res = _result(np.zeros((3, 12)), np.zeros((3, 6)))
     with pytest.raises(InputError, match="t_from"):
         res.hold_error_parts(5.0)
+    with pytest.raises(InputError, match="target"):
+        res.hold_error_parts(0.0, [1.0, 2.0, 3.0])
+    with pytest.raises(InputError, match="target"):
+        res.hold_error_parts(0.0, [0.0, 0.0, float("nan"), 0.0, 0.0, 0.0])
