@@ -27,7 +27,7 @@ from .loop import (
     mismatch_params,
 )
 from .lqr import TrackingLQR
-from .mpc import DEFAULT_WEIGHTS, MpcOptions, MpcStep, NonlinearMPC
+from .mpc import ACROSS_SPREAD, DEFAULT_WEIGHTS, MpcOptions, MpcStep, NonlinearMPC
 from .reference import (
     DEFAULT_CURRENT_THRESHOLD,
     DEFAULT_TURN_RATE,
@@ -40,6 +40,7 @@ from .reference import (
 from .scenarios import Mismatch, draw_plant
 
 __all__ = [
+    "ACROSS_SPREAD",
     "DEFAULT_CURRENT_THRESHOLD",
     "DEFAULT_TURN_RATE",
     "DEFAULT_WEIGHTS",

@@ -419,7 +419,10 @@ def closed_loop(
         estimates the vehicle's numbers (``estimate_params``) hands them to such
         a controller at every step
         (:meth:`~uv_casadi.control.NonlinearMPC.set_params`; its numbers are put
-        back after the run).
+        back after the run).  A controller that weighs the sway by how well the
+        position is known (:meth:`~uv_casadi.control.NonlinearMPC.set_position_covariance`)
+        gets the estimate's horizontal position covariance at every step, and its
+        own back after the run.
         A reference without a ``current_threshold`` of its own (``None``, the
         default of :meth:`~uv_casadi.control.Reference.hold` and
         :meth:`~uv_casadi.control.Reference.track`) takes this estimator's,
@@ -469,6 +472,9 @@ def closed_loop(
     # an NMPC takes the numbers an estimator of them estimates, for this run only
     adapts = takes_numbers and ekf.estimate_params is not None
     params_before: np.ndarray | None = None
+    # one that weighs the sway by how well the position is known takes the estimate's spread
+    takes_spread = callable(getattr(controller, "set_position_covariance", None))
+    spread_before = getattr(controller, "position_covariance", None) if takes_spread else None
     if adapts:
         adaptive: Any = controller  # set_params and params, as a NonlinearMPC's
         params_before = np.array(adaptive.params, dtype=float)
@@ -479,6 +485,8 @@ def closed_loop(
             p = ekf.params_estimate_
             assert p is not None
             controller.set_params(p)  # type: ignore[attr-defined]
+        if takes_spread:
+            controller.set_position_covariance(ekf.covariance_[:2, :2])  # type: ignore[attr-defined]
         step = controller.control(t, ekf.estimate, ekf.current_estimate, std)
         steps.append(step)
         held.append(_held(controller, ekf))
@@ -504,6 +512,8 @@ def closed_loop(
         if adapts:  # the controller's numbers as they were before the run
             assert params_before is not None
             controller.set_params(params_before)  # type: ignore[attr-defined]
+        if takes_spread:  # the spread it had before the run
+            controller.set_position_covariance(spread_before)  # type: ignore[attr-defined]
         if controller.reference is reference_used:  # not one set during the run
             controller.reference = reference_before
     return ControlResult(

@@ -67,10 +67,11 @@ from ..simulation.integrators import RK4
 from ..validation import check_choice, check_instance, check_integer, check_number, check_vector
 from .reference import Reference, _unwrap_scalar, unwrap_near
 
-__all__ = ["DEFAULT_WEIGHTS", "MpcOptions", "MpcStep", "NonlinearMPC"]
+__all__ = ["ACROSS_SPREAD", "DEFAULT_WEIGHTS", "MpcOptions", "MpcStep", "NonlinearMPC"]
 
 DEFAULT_WEIGHTS: dict[str, tuple[float, ...]] = {
     "position": (3000.0, 3000.0, 3000.0),
+    "across": (27000.0,),
     "attitude": (1.0, 6000.0, 12000.0),
     "velocity": (5.0, 5.0, 5.0),
     "rate": (5.0, 5.0, 5.0),
@@ -80,9 +81,18 @@ DEFAULT_WEIGHTS: dict[str, tuple[float, ...]] = {
 """Default weights of the tracking objective: position (1/m^2), attitude
 [roll, pitch, yaw] (1/rad^2; roll is not actuated and only lightly
 weighted), velocity (s^2/m^2), angular rate (s^2/rad^2), thrust (1/N^2)
-and thrust change per interval (1/N^2).  Yaw weighs four times a metre of
-position per radian: holding station in a current, a yaw error and a sideways
-drift trade against each other (the hull has no sway thrust); at 4000, before,
+and thrust change per interval (1/N^2); ``across`` (1/m^2) is added to the position's
+on its horizontal part across the reference's heading at each stage (the hull's sway: no
+thruster pushes that way), a weight matrix ``position + across n n'`` with ``n = (-sin psi,
+cos psi, 0)``, divided by how well the position is known (:data:`ACROSS_SPREAD`).  At
+27000 (since 2026-12-25; the sway weighed as the rest before) a sideways drift the turn into
+a weak current leaves is held within millimetres, where before it was left alone until a
+surge oscillation of 60 mm/s became the 8 s problem's answer: with perfect sensors 93 of 100
+Monte Carlo plants in currents succeed (91 before), every still-water one (99), the median
+hold 0.015 m (0.028); the default sensors keep 1/800 of the weight and their 90 / 100
+(``bench_mpc.py --skip-speed [--sensors default] [--current-speed 0]``, docs/mpc.md).  Yaw
+weighs four times a metre of position per radian: holding station in a current, a yaw
+error and a sideways drift trade against each other (the hull has no sway thrust); at 4000, before,
 the last degree of yaw settled too slowly to hold 1 deg from 10 s after the plan
 (``bench_mpc.py --oracle``, docs/mpc.md).  Pitch weighs 6000 (2000 before 2026-12-25): the
 hull makes vertical force only by pitching, so a controller correcting depth and position
@@ -154,6 +164,41 @@ def _sigmas_from_still(current: np.ndarray, std: np.ndarray) -> float:
         elif c != 0.0:
             return math.inf
     return z
+
+
+ACROSS_SPREAD = 0.002
+"""The position spread (m) that halves the ``across`` weight: stage ``k``'s is
+``across / (1 + n_k' C n_k / ACROSS_SPREAD**2)``, ``C`` the horizontal position estimate's
+covariance (:meth:`NonlinearMPC.set_position_covariance`, which
+:func:`~uv_casadi.control.closed_loop` sets at every step) and ``n_k`` the horizontal
+unit vector across the reference's heading.  The hull moves sideways only by turning
+(and, in a current, by letting the water push it at an angle), so correcting an offset
+costs heading: worth it for a navigation known to millimetres, not for one known to
+centimetres, whose own spread is most of what it would correct.  At 2 mm the default
+sensors' 5-6 cm spread (a USBL fix) leaves them about 1/800 of the weight and exact
+sensors all of it."""
+
+STAGE_WEIGHTS = 13
+"""Numbers per stage of the objective's state weight matrix ``Q_k``: its 12 diagonal entries,
+then its north-east entry (``Q_k[0, 1] = Q_k[1, 0]``, the horizontal position's coupling that
+the ``across`` weight gives; :func:`_stage_matrix`)."""
+
+
+def _stage_matrix(q: ca.SX) -> ca.SX:
+    """The 12 x 12 weight matrix of a stage's :data:`STAGE_WEIGHTS` numbers (symbolic)."""
+    Q = ca.SX(ca.diag(q[:12]))
+    Q[0, 1] = q[12]
+    Q[1, 0] = q[12]
+    return Q
+
+
+def _stage_matrices(q: np.ndarray) -> np.ndarray:
+    """The weight matrices (n, 12, 12) of stages' :data:`STAGE_WEIGHTS` numbers (n, 13)."""
+    Q = np.zeros((q.shape[0], 12, 12))
+    idx = np.arange(12)
+    Q[:, idx, idx] = q[:, :12]
+    Q[:, 0, 1] = Q[:, 1, 0] = q[:, 12]
+    return Q
 
 
 def _weights(name: str, value: Any, n: int) -> np.ndarray:
@@ -451,7 +496,8 @@ def _sweep_functions(m: int) -> list[ca.Function]:
     * ``mpc_forward_stage(A, phi_c, d) -> phi_c_next``: ``A [Phi | c] + [0 | d]`` (12 x 13);
     * ``mpc_forward_block(A, gamma) -> gamma_next``: ``A Gamma_kj`` (12 x m);
     * ``mpc_backward(P, w, A, q, y) -> (P_prev, w_prev)``:
-      ``A' P A + diag(q)`` and ``q y + A' w``;
+      ``A' P A + Q`` and ``Q y + A' w``, ``Q`` the stage's weight matrix of its
+      :data:`STAGE_WEIGHTS` numbers ``q`` (:func:`_stage_matrix`);
     * ``mpc_condensed_rows(B, P, w, Phi) -> (BtP, g, Gx)``: ``B' P``, ``B' w``
       and ``B' P Phi`` (a row block of the gradient and of its coupling to e0);
     * ``mpc_hessian_block(BtP, gamma) -> H_block``: ``B_i' P_{i+1} Gamma_{i+1,j}``.
@@ -465,9 +511,11 @@ def _sweep_functions(m: int) -> list[ca.Function]:
     block = ca.Function("mpc_forward_block", [a, g], [ca.mtimes(a, g)], ["A", "gamma"],
                         ["gamma_next"])  # fmt: skip
     p, w = ca.SX.sym("P", 12, 12), ca.SX.sym("w", 12)
-    q, y = ca.SX.sym("q", 12), ca.SX.sym("y", 12)
-    p_prev = ca.mtimes(a.T, ca.mtimes(p, a)) + ca.diag(q)
-    back = ca.Function("mpc_backward", [p, w, a, q, y], [p_prev, q * y + ca.mtimes(a.T, w)],
+    q, y = ca.SX.sym("q", STAGE_WEIGHTS), ca.SX.sym("y", 12)
+    qm = _stage_matrix(q)
+    p_prev = ca.mtimes(a.T, ca.mtimes(p, a)) + qm
+    w_prev = ca.mtimes(qm, y) + ca.mtimes(a.T, w)
+    back = ca.Function("mpc_backward", [p, w, a, q, y], [p_prev, w_prev],
                        ["P", "w", "A", "q", "y"], ["P_prev", "w_prev"])  # fmt: skip
     bm = ca.SX.sym("B", 12, m)
     phi = ca.SX.sym("Phi", 12, 12)
@@ -488,7 +536,8 @@ def _riccati_functions(m: int) -> list[ca.Function]:
     12-vector ``dx_k`` with ``dx_0 = e0`` and ``dx_{k+1} = A_k dx_k + B_k du_k + d_k``,
     extended by the previous change ``du_{k-1}`` (``du_{-1} = 0``) for the
     thrust-rate term: ``xi_k = [dx_k; du_{k-1}]`` (16 with 4 thrusters).  Its
-    cost is the condensed problem's, ``1/2 |dx_k + y_k|^2_Q`` per stage and
+    cost is the condensed problem's, ``1/2 |dx_k + y_k|^2_Q`` per stage (``Q`` of
+    :func:`_stage_matrix`) and
     ``1/2 r |du_k + a_k|^2 + 1/2 s |du_k - du_{k-1} + b_k|^2`` per interval
     (``y_k = x_k - r_k``, ``a_k = u_k - u^ref_k``, ``b_k = u_k - u_{k-1}``).
 
@@ -496,7 +545,7 @@ def _riccati_functions(m: int) -> list[ca.Function]:
       the cost-to-go ``1/2 xi' P xi + p' xi`` of stage ``k + 1`` to stage ``k``'s,
       with the minimiser ``du_k = K xi_k + k`` (a 4 x 4 Cholesky factorisation of
       ``(r + s) I + G' P G``, ``G = [B; I]``), then stage ``k``'s own state cost
-      (weights ``q``, residual ``y``) added; ``rs = [r, s]``;
+      (weights ``q``, :data:`STAGE_WEIGHTS` numbers, residual ``y``) added; ``rs = [r, s]``;
     * ``mpc_riccati_forward(Xi, K, k, A, B, d) -> (Xi_next, DU)``: ``xi_k = Xi_k [e0; 1]``
       carried forward under ``du_k = DU_k [e0; 1]``, ``DU_k = K Xi_k + [0 | k]``.
     """
@@ -504,7 +553,7 @@ def _riccati_functions(m: int) -> list[ca.Function]:
     P, p = ca.SX.sym("P", n, n), ca.SX.sym("p", n)
     A, B, d = ca.SX.sym("A", 12, 12), ca.SX.sym("B", 12, m), ca.SX.sym("d", 12)
     a, b = ca.SX.sym("a", m), ca.SX.sym("b", m)
-    q, y, rs = ca.SX.sym("q", 12), ca.SX.sym("y", 12), ca.SX.sym("rs", 2)
+    q, y, rs = ca.SX.sym("q", STAGE_WEIGHTS), ca.SX.sym("y", 12), ca.SX.sym("rs", 2)
     r, s = rs[0], rs[1]
     F = ca.diagcat(A, ca.SX(m, m))  # xi_{k+1} = F xi_k + G du_k + f
     G = ca.vertcat(B, ca.SX.eye(m))
@@ -542,8 +591,9 @@ def _riccati_functions(m: int) -> list[ca.Function]:
     K, kff = X[:, :n], X[:, n]
     Mx, mu = M[:, :n], M[:, n]
     P_prev = hxx - ca.mtimes(Mx.T, Mx)
-    P_prev = 0.5 * (P_prev + P_prev.T) + ca.diagcat(ca.diag(q), ca.SX(m, m))
-    p_prev = hx - ca.mtimes(Mx.T, mu) + ca.vertcat(q * y, ca.SX(m, 1))
+    qm = _stage_matrix(q)
+    P_prev = 0.5 * (P_prev + P_prev.T) + ca.diagcat(qm, ca.SX(m, m))
+    p_prev = hx - ca.mtimes(Mx.T, mu) + ca.vertcat(ca.mtimes(qm, y), ca.SX(m, 1))
     stage = ca.Function(
         "mpc_riccati_stage", [P, p, A, B, d, a, b, q, y, rs],
         [ca.densify(P_prev), ca.densify(p_prev), ca.densify(K), ca.densify(kff)],
@@ -598,15 +648,16 @@ int uv_mpc_forward(casadi_int n, casadi_int m, const casadi_real* a, const casad
   return 0;
 }
 
-/* P_{k-1} = A_k' P_k A_k + diag(q_{k-1}), w_{k-1} = q_{k-1} y_{k-1} + A_k' w_k, k = n-1..1,
-   from P_{n-1} and w_{n-1} as given (p: n column-major 12 x 12 blocks) */
+/* P_{k-1} = A_k' P_k A_k + Q_{k-1}, w_{k-1} = Q_{k-1} y_{k-1} + A_k' w_k, k = n-1..1,
+   from P_{n-1} and w_{n-1} as given (p: n column-major 12 x 12 blocks; q: n rows of 13,
+   Q's diagonal then its north-east entry) */
 int uv_mpc_backward(casadi_int n, const casadi_real* a, const casadi_real* q,
                     const casadi_real* y, casadi_real* p, casadi_real* wv,
                     const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w) {
   casadi_int k;
   for (k = n - 1; k > 0; --k) {
     arg[0] = p + 144 * k; arg[1] = wv + 12 * k; arg[2] = a + 144 * k;
-    arg[3] = q + 12 * (k - 1); arg[4] = y + 12 * (k - 1);
+    arg[3] = q + 13 * (k - 1); arg[4] = y + 12 * (k - 1);
     res[0] = p + 144 * (k - 1); res[1] = wv + 12 * (k - 1);
     if (mpc_backward(arg, res, iw, w, 0)) return 1;
   }
@@ -667,9 +718,10 @@ int uv_mpc_simulate(casadi_int n, casadi_int m, casadi_real* x, const casadi_rea
 }
 
 /* The Riccati recursion of the unconstrained QP (mpc_riccati_stage, k = n-1..0) from the
-   last stage's cost, diag(q_n) and q_n y_n: the gains kg (n column-major m x (12 + m)
-   blocks) and kf (n m-vectors) of du_k = K_k [dx_k; du_{k-1}] + k_k.  q, y: n + 1 rows of
-   12 (stage k's weights and residual; row 0 unused); ua, ub: n rows of m; rs = [r, s];
+   last stage's cost, Q_n and Q_n y_n: the gains kg (n column-major m x (12 + m)
+   blocks) and kf (n m-vectors) of du_k = K_k [dx_k; du_{k-1}] + k_k.  q: n + 1 rows of 13
+   (stage k's weight matrix: its diagonal, then its north-east entry), y: n + 1 rows of 12
+   (stage k's residual; row 0 of both unused); ua, ub: n rows of m; rs = [r, s];
    pp holds 2 ((12 + m)^2 + 12 + m) numbers. */
 int uv_mpc_riccati(casadi_int n, casadi_int m, const casadi_real* a, const casadi_real* b,
                    const casadi_real* d, const casadi_real* ua, const casadi_real* ub,
@@ -681,12 +733,15 @@ int uv_mpc_riccati(casadi_int n, casadi_int m, const casadi_real* a, const casad
   for (r = 0; r < blk; ++r) pc[r] = 0.0;
   for (r = 0; r < nn; ++r) vc[r] = 0.0;
   for (r = 0; r < 12; ++r) {
-    pc[r * nn + r] = q[12 * n + r];
-    vc[r] = q[12 * n + r] * y[12 * n + r];
+    pc[r * nn + r] = q[13 * n + r];
+    vc[r] = q[13 * n + r] * y[12 * n + r];
   }
+  pc[1] = pc[nn] = q[13 * n + 12];
+  vc[0] += q[13 * n + 12] * y[12 * n + 1];
+  vc[1] += q[13 * n + 12] * y[12 * n];
   for (k = n - 1; k >= 0; --k) {
     arg[0] = pc; arg[1] = vc; arg[2] = a + 144 * k; arg[3] = b + 12 * m * k;
-    arg[4] = d + 12 * k; arg[5] = ua + m * k; arg[6] = ub + m * k; arg[7] = q + 12 * k;
+    arg[4] = d + 12 * k; arg[5] = ua + m * k; arg[6] = ub + m * k; arg[7] = q + 13 * k;
     arg[8] = y + 12 * k; arg[9] = rs;
     res[0] = pn; res[1] = vn; res[2] = kg + m * nn * k; res[3] = kf + m * k;
     if (mpc_riccati_stage(arg, res, iw, w, 0)) return 1;
@@ -869,15 +924,16 @@ class IntervalKernel:
     def backward(
         self, A: np.ndarray, q: np.ndarray, y: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """P (N, 12, 12) and w (N, 12) of the backward sweep (A as :meth:`raw`'s; q, y (N, 12)).
+        """P (N, 12, 12) and w (N, 12) of the backward sweep (A as :meth:`raw`'s).
 
+        q (N, :data:`STAGE_WEIGHTS`) are the stages' weights, y (N, 12) their residuals.
         P's blocks come column-major (transpose them; they are symmetric).
         """
         N = q.shape[0]
         P = np.empty((N, 12, 12))
         w_out = np.empty((N, 12))
-        P[N - 1] = np.diag(q[N - 1])
-        w_out[N - 1] = q[N - 1] * y[N - 1]
+        P[N - 1] = _stage_matrices(q[N - 1 :])[0]
+        w_out[N - 1] = P[N - 1] @ y[N - 1]
         A, q, y = (np.ascontiguousarray(v, dtype=float) for v in (A, q, y))
         ptrs = [a.ctypes.data for a in (A, q, y, P, w_out)]
         _bufs, work = self._scratch()
@@ -944,8 +1000,8 @@ class IntervalKernel:
             ``u - u^ref`` (N, m), ``u_k - u_{k-1}`` (N, m), the stages' residuals
             ``x_k - r_k`` (N + 1, 12; row 0 unused) and h (s), one after the other.
         weights : (array, int)
-            The stages' weights q (N + 1, 12; row 0 unused) then ``[r, s]``, and that
-            array's address.
+            The stages' weights q (N + 1, 13: :data:`STAGE_WEIGHTS`; row 0 unused) then
+            ``[r, s]``, and that array's address.
 
         Returns
         -------
@@ -969,7 +1025,7 @@ class IntervalKernel:
         nm = N * m
         ins = [X.ctypes.data, U.ctypes.data, at + 8 * (pack.size - 1), numbers.ctypes.data,
                at, at + 8 * nm, weights[1], at + 16 * nm,
-               weights[1] + 8 * 12 * (N + 1)]  # fmt: skip
+               weights[1] + 8 * STAGE_WEIGHTS * (N + 1)]  # fmt: skip
         _bufs, work = self._scratch()
         if self._lib.uv_mpc_prepare(N, m, *ins, *out, *work):
             raise RuntimeError("compiled mpc_prepare: evaluation failed")
@@ -1098,17 +1154,21 @@ class NonlinearMPC:
         self._current_slice = self.euler.parametric.derived.slice_of("current")
         layout = self.euler.parametric.layout
         self._structural = np.array(layout.indices(STRUCTURAL_PARAMS))
-        # weights, stage by stage (stages 1..N; the last times terminal_factor)
+        self._position_cov: np.ndarray | None = None  # exact until set_position_covariance
+        self._q_cache: tuple[Any, np.ndarray] | None = None  # stage_weights' last
+        # weights, stage by stage (stages 1..N; the last times terminal_factor): the
+        # diagonal, and the across weight's scale (its matrix turns with the reference)
         q = np.concatenate([opts.weight("position", 3), opts.weight("attitude", 3),
                             opts.weight("velocity", 3), opts.weight("rate", 3)])  # fmt: skip
-        qbar = np.tile(q, N)
-        qbar[-12:] *= opts.terminal_factor
-        self._qbar = qbar
+        scale = np.ones(N)
+        scale[-1] = opts.terminal_factor
+        self._q_diag = scale[:, None] * q
+        self._q_across = scale * float(opts.weight("across", 1)[0])
         self._r = float(opts.weight("thrust", 1)[0])
         self._s = float(opts.weight("thrust_rate", 1)[0])
         # the Riccati recursion's stage weights (stage 0's unused) then [r, s], and its address
-        weights = np.zeros(12 * (N + 1) + 2)
-        weights[12:-2] = qbar
+        weights = np.zeros(STAGE_WEIGHTS * (N + 1) + 2)
+        weights[STAGE_WEIGHTS:-2] = self.stage_weights(np.zeros((N + 1, 12))).ravel()
         weights[-2:] = self._r, self._s
         self._riccati_weights = (weights, weights.ctypes.data)
         # difference operator on the stacked thrusts: (D u)_k = u_k - u_{k-1}
@@ -1204,6 +1264,48 @@ class NonlinearMPC:
         self._p = arr.copy()
 
     @property
+    def position_covariance(self) -> np.ndarray | None:
+        """The horizontal position estimate's covariance (2, 2) (m^2) the ``across`` weight is
+        scaled by (:data:`ACROSS_SPREAD`), a copy; ``None``: taken as exact."""
+        return None if self._position_cov is None else self._position_cov.copy()
+
+    def set_position_covariance(self, cov: Any) -> None:
+        """How well the position is known, from the next step on: it scales the ``across`` weight.
+
+        Parameters
+        ----------
+        cov : array (2, 2) or None
+            Covariance (m^2) of the estimate's [north, east] position, e.g. an
+            estimator's ``covariance_[:2, :2]``; ``None`` (the default of a new
+            controller): exact, the whole ``across`` weight.  Stage ``k``'s
+            ``across`` weight is divided by ``1 + n_k' cov n_k /
+            ACROSS_SPREAD**2`` (:data:`ACROSS_SPREAD`), ``n_k`` across the
+            reference's heading there.  :func:`~uv_casadi.control.closed_loop`
+            sets it at every step from its estimator and puts the previous value
+            back after the run; :meth:`reset` keeps it.
+
+        Raises
+        ------
+        InputError
+            On another shape, a non-finite entry, a negative variance or an
+            asymmetric matrix.
+        """
+        if cov is None:
+            self._position_cov = None
+            return
+        try:
+            arr = np.array(cov, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError("cov", f"must be a 2 x 2 covariance (m^2), got {cov!r}") from None
+        if arr.shape != (2, 2):
+            raise InputError("cov", f"must be a 2 x 2 covariance (m^2), got shape {arr.shape}")
+        if not np.isfinite(arr).all() or arr[0, 0] < 0 or arr[1, 1] < 0:
+            raise InputError("cov", f"must be finite with variances >= 0, got {arr.tolist()}")
+        if not np.isclose(arr[0, 1], arr[1, 0], rtol=1e-9, atol=1e-15):
+            raise InputError("cov", f"must be symmetric, got {arr.tolist()}")
+        self._position_cov = 0.5 * (arr + arr.T)
+
+    @property
     def heading_current(self) -> np.ndarray | None:
         """The current (NED, m/s) the held heading faced at the last step (zeros: none)."""
         return None if self._current is None else self._heading_current.copy()
@@ -1251,17 +1353,64 @@ class NonlinearMPC:
         with np.errstate(over="ignore", invalid="ignore"):
             return self._kernel.simulate(x0, U, self.options.interval, numbers)
 
+    def stage_weights(self, ref_X: np.ndarray) -> np.ndarray:
+        """The state weights of stages 1..N along a reference (N, :data:`STAGE_WEIGHTS`).
+
+        Row ``k - 1`` is stage ``k``'s weight matrix ``Q_k`` (the last times
+        ``terminal_factor``): its diagonal (the ``position``, ``attitude``,
+        ``velocity`` and ``rate`` weights) with the ``across`` weight ``a`` added
+        on the horizontal position across the reference's yaw ``psi_k``
+        (``a n n'``, ``n = (-sin psi_k, cos psi_k)``: ``a sin^2`` north, ``a cos^2``
+        east), then its north-east entry ``-a sin psi_k cos psi_k``; ``a`` is
+        ``across / (1 + n' C n / ACROSS_SPREAD**2)`` for the position covariance
+        ``C`` of :meth:`set_position_covariance` (``across`` where it is ``None``).
+
+        Parameters
+        ----------
+        ref_X : array (N + 1, 12)
+            The reference's states at the horizon's nodes (row 0 unused).
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 13)
+            Read-only (the last one is kept for the next call with the same headings
+            and covariance: a step's iterations ask for it again and again).
+        """
+        N = self.options.intervals
+        a = self._q_across
+        psi = np.asarray(ref_X, dtype=float)[1 : N + 1, 5]
+        C = self._position_cov
+        key = (psi.tobytes(), None if C is None else C.tobytes()) if a.any() else None
+        cached = self._q_cache
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        q = np.zeros((N, STAGE_WEIGHTS))
+        q[:, :12] = self._q_diag
+        if key is not None:
+            sn, cs = np.sin(psi), np.cos(psi)
+            if C is not None:  # an offset within the estimate's spread is not worth a turn
+                var = C[0, 0] * sn * sn - 2.0 * C[0, 1] * sn * cs + C[1, 1] * cs * cs
+                a = a / (1.0 + var / ACROSS_SPREAD**2)
+            q[:, 0] += a * sn * sn
+            q[:, 1] += a * cs * cs
+            q[:, 12] = -a * sn * cs
+        q.flags.writeable = False
+        self._q_cache = (key, q)
+        return q
+
     def _cost(self, X: np.ndarray, U: np.ndarray, ref_X: np.ndarray, ref_U: np.ndarray) -> float:
         """The tracking objective of states (N + 1, 12) and thrusts (N, m)."""
         ref_X = ref_X.copy()
         for j in (3, 5):
             ref_X[:, j] -= ref_X[0, j] - unwrap_near(ref_X[0, j], X[0, j])
-        e = (X[1:] - ref_X[1:]).reshape(-1)
+        E = X[1:] - ref_X[1:]
+        q = self.stage_weights(ref_X)
         u = U.reshape(-1)
         b = np.zeros_like(u)
         b[: self.n_thrusters] = self._u_prev
         du = self._D @ u - b
-        return float(self._qbar @ (e * e) + self._r * np.sum((u - ref_U.reshape(-1)) ** 2)
+        state = np.sum(q[:, :12] * E * E) + 2.0 * np.sum(q[:, 12] * E[:, 0] * E[:, 1])
+        return float(state + self._r * np.sum((u - ref_U.reshape(-1)) ** 2)
                      + self._s * (du @ du))  # fmt: skip
 
     def _linearise(
@@ -1414,6 +1563,8 @@ class NonlinearMPC:
         y[0] = 0.0
         np.subtract(X[1:], ref_X[1:], out=y[1:])
         pack[-1] = opts.interval
+        if self._q_across.any():  # the across weight turns with the reference's heading
+            self._riccati_weights[0][STAGE_WEIGHTS:-2] = self.stage_weights(ref_X).ravel()
         gains = self._kernel.riccati(X, U, numbers, pack, self._riccati_weights)
         d = gains["d"]
         return {
@@ -1452,7 +1603,7 @@ class NonlinearMPC:
         ref_X = self._unwrapped(ref_X, X)  # angles of the reference on the iterate's turn
         lin = self._linearise(X, U, numbers, raw)
         A, Phi, Gam = lin["A"], lin["Phi"], lin["Gam"]
-        Q = self._qbar.reshape(N, 12)  # stage k + 1's weights in row k
+        Q = self.stage_weights(ref_X)  # stage k + 1's weights in row k
         y = X[1:] + lin["c"][1:] - ref_X[1:]  # (N, 12): the state residuals at e0 = 0, du = 0
         # backward: P_k = Q_k + A_k' P_{k+1} A_k (the cost-to-go of a state change at
         # stage k) and w_k = Q_k y_k + A_k' w_{k+1}; then row block i of the condensed
@@ -1466,14 +1617,13 @@ class NonlinearMPC:
         else:
             P = np.empty((N, 12, 12))
             w = np.empty((N, 12))
-            P[N - 1] = np.diag(Q[N - 1])
-            w[N - 1] = Q[N - 1] * y[N - 1]
+            QM = _stage_matrices(Q)
+            P[N - 1] = QM[N - 1]
+            w[N - 1] = QM[N - 1] @ y[N - 1]
             for i in range(N - 1, 0, -1):
                 Ai = A[i]
-                Pn = Ai.T @ P[i] @ Ai
-                Pn.flat[::13] += Q[i - 1]
-                P[i - 1] = Pn
-                w[i - 1] = Q[i - 1] * y[i - 1] + Ai.T @ w[i]
+                P[i - 1] = Ai.T @ P[i] @ Ai + QM[i - 1]
+                w[i - 1] = QM[i - 1] @ y[i - 1] + Ai.T @ w[i]
             Bt = lin["Bt"]  # (N, m, 12)
             BtP = np.matmul(Bt, P)  # row blocks i: B_i' P_{i+1}
             L = np.matmul(BtP, Gam[1:]).reshape(n_u, n_u)  # block-lower: Gam_{i+1} ends at i

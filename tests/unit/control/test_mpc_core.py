@@ -9,6 +9,7 @@ import pytest
 
 from uv_casadi import build_model
 from uv_casadi.control import (
+    ACROSS_SPREAD,
     DEFAULT_CURRENT_THRESHOLD,
     MpcOptions,
     NonlinearMPC,
@@ -31,25 +32,130 @@ def mpc(model: VehicleModel) -> NonlinearMPC:
     return NonlinearMPC(model, Reference.hold([1.0, 0.5, 0.2, 0.0, 0.0, 0.3]), intervals=12)
 
 
-def test_condensing_equals_the_dense_products(mpc: NonlinearMPC) -> None:
-    """The backward recursions give G'QG + R + S D'D, G'Q y and G'Q Phi of the stacked matrices."""
+def dense_weights(ctl: NonlinearMPC, ref_X: np.ndarray) -> np.ndarray:
+    """The stacked state weight (12 N x 12 N) built from the options, independently of the
+    controller's own: block k is diag(position, attitude, velocity, rate) plus ``across``
+    times n n' on the horizontal position, n = (-sin psi, cos psi) across the reference's
+    yaw at stage k + 1, the last block times ``terminal_factor``."""
+    opts = ctl.options
+    N = opts.intervals
+    diag = np.concatenate([opts.weight(k, 3) for k in ("position", "attitude", "velocity",
+                                                       "rate")])  # fmt: skip
+    a = float(opts.weight("across", 1)[0])
+    Q = np.zeros((12 * N, 12 * N))
+    for k in range(N):
+        psi = ref_X[k + 1, 5]
+        n = np.array([-np.sin(psi), np.cos(psi)])
+        block = np.diag(diag)
+        block[:2, :2] += a * np.outer(n, n)
+        if k == N - 1:
+            block *= opts.terminal_factor
+        Q[12 * k : 12 * k + 12, 12 * k : 12 * k + 12] = block
+    return Q
+
+
+@pytest.mark.parametrize("across", [0.0, 7000.0])
+def test_condensing_equals_the_dense_products(model: VehicleModel, across: float) -> None:
+    """The backward recursions give G'QG + R + S D'D, G'Q y and G'Q Phi of the stacked
+    matrices, also with the across weight on a reference that turns (a full Q block per
+    stage), compiled or not."""
     rng = np.random.default_rng(0)
-    N, m = mpc.options.intervals, mpc.n_thrusters
+    N = 12
+    ref_X, ref_U = np.zeros((N + 1, 12)), np.zeros((N, 4))
+    ref_X[:, 5] = np.linspace(-2.5, 2.0, N + 1)  # every quadrant of the heading
     X = 0.1 * rng.standard_normal((N + 1, 12))
-    U = rng.standard_normal((N, m))
-    ref_X, ref_U = np.zeros((N + 1, 12)), np.zeros((N, m))
-    numbers = np.array(mpc.euler.numbers)
-    cond = mpc._condense(X, U, ref_X, ref_U, numbers)
-    lin = cond["lin"]
-    G = lin["Gam"][1:].reshape(12 * N, m * N)
-    P = lin["Phi"][1:].reshape(12 * N, 12)
-    y0 = (X[1:] + lin["c"][1:] - ref_X[1:]).ravel()
-    QG = mpc._qbar[:, None] * G
-    H = G.T @ QG + mpc._r * np.eye(m * N) + mpc._s * mpc._DtD
-    g0 = QG.T @ y0 + mpc._r * U.ravel() + mpc._s * (mpc._D.T @ (mpc._D @ U.ravel()))
-    assert np.allclose(cond["H"], H, rtol=1e-12, atol=1e-9 * np.abs(H).max())
-    assert np.allclose(cond["g0"], g0, rtol=1e-12, atol=1e-9 * np.abs(g0).max())
-    assert np.allclose(cond["Gx"], QG.T @ P, rtol=1e-12, atol=1e-9 * np.abs(cond["Gx"]).max())
+    X[:, 5] += ref_X[:, 5]
+    U = rng.standard_normal((N, 4))
+    for compiled in (True, False):
+        mpc = NonlinearMPC(model, Reference.hold([1.0, 0.5, 0.2, 0.0, 0.0, 0.3]), intervals=N,
+                           weights={"across": across}, compiled=compiled)  # fmt: skip
+        m = mpc.n_thrusters
+        numbers = np.array(mpc.euler.numbers)
+        cond = mpc._condense(X, U, ref_X, ref_U, numbers)
+        lin = cond["lin"]
+        G = lin["Gam"][1:].reshape(12 * N, m * N)
+        P = lin["Phi"][1:].reshape(12 * N, 12)
+        y0 = (X[1:] + lin["c"][1:] - ref_X[1:]).ravel()
+        QG = dense_weights(mpc, ref_X) @ G
+        H = G.T @ QG + mpc._r * np.eye(m * N) + mpc._s * mpc._DtD
+        g0 = QG.T @ y0 + mpc._r * U.ravel() + mpc._s * (mpc._D.T @ (mpc._D @ U.ravel()))
+        assert np.allclose(cond["H"], H, rtol=1e-12, atol=1e-9 * np.abs(H).max()), compiled
+        assert np.allclose(cond["g0"], g0, rtol=1e-12, atol=1e-9 * np.abs(g0).max()), compiled
+        assert np.allclose(cond["Gx"], QG.T @ P, rtol=1e-12,
+                           atol=1e-9 * np.abs(cond["Gx"]).max()), compiled  # fmt: skip
+
+
+def test_the_across_weight_costs_sway_alone(model: VehicleModel) -> None:
+    """``stage_weights`` and the objective: with ``across = a``, a horizontal offset d across
+    the reference's heading costs (position + a) d^2 per stage, one along it position d^2,
+    and the two do not couple; with a = 0 the matrix is the diagonal it was."""
+    N, a, q = 6, 9000.0, 3000.0
+    plain = NonlinearMPC(model, Reference.hold([0.0] * 6), intervals=N, terminal_factor=1.0,
+                         weights={"across": 0.0})  # fmt: skip
+    ctl = NonlinearMPC(model, Reference.hold([0.0] * 6), intervals=N, terminal_factor=1.0,
+                       weights={"across": a})  # fmt: skip
+    for psi in (0.0, 0.7, 2.0, -2.9):
+        ref_X = np.zeros((N + 1, 12))
+        ref_X[:, 5] = psi
+        W = ctl.stage_weights(ref_X)
+        assert W.shape == (N, 13)
+        Q2 = np.array([[W[0, 0], W[0, 12]], [W[0, 12], W[0, 1]]])
+        along = np.array([np.cos(psi), np.sin(psi)])
+        across = np.array([-np.sin(psi), np.cos(psi)])
+        assert along @ Q2 @ along == pytest.approx(q, rel=1e-12)
+        assert across @ Q2 @ across == pytest.approx(q + a, rel=1e-12)
+        assert along @ Q2 @ across == pytest.approx(0.0, abs=1e-9 * a)
+        assert np.array_equal(plain.stage_weights(ref_X)[:, 12], np.zeros(N))
+        assert np.array_equal(plain.stage_weights(ref_X)[:, :12], plain._q_diag)
+        # the objective of a hull offset 1 cm along, then across, at rest, no thrust
+        for direction, weight in ((along, q), (across, q + a)):
+            X = ref_X.copy()
+            X[:, :2] += 0.01 * direction
+            ctl._u_prev = np.zeros(4)
+            cost = ctl._cost(X, np.zeros((N, 4)), ref_X, np.zeros((N, 4)))
+            assert cost == pytest.approx(N * weight * 1e-4, rel=1e-12)
+
+
+def test_the_across_weight_shrinks_with_the_position_spread(model: VehicleModel) -> None:
+    """With the position's covariance C set, stage k's across weight is across / (1 + n' C n /
+    ACROSS_SPREAD^2), n across the reference's heading: an isotropic spread of ACROSS_SPREAD
+    halves it, one along the heading leaves it whole, one across it at ten times the
+    spread leaves a 101st; ``None`` gives it back, and bad covariances are refused by name."""
+    N, a = 4, 27000.0
+    ctl = NonlinearMPC(model, Reference.hold([0.0] * 6), intervals=N, terminal_factor=1.0)
+    assert float(ctl.options.weight("across", 1)[0]) == a  # the default
+    psi = 0.6
+    ref_X = np.zeros((N + 1, 12))
+    ref_X[:, 5] = psi
+    along = np.array([np.cos(psi), np.sin(psi)])
+    across = np.array([-np.sin(psi), np.cos(psi)])
+
+    def across_weight() -> float:
+        W = ctl.stage_weights(ref_X)[0]
+        Q2 = np.array([[W[0], W[12]], [W[12], W[1]]])
+        assert along @ Q2 @ along == pytest.approx(3000.0, rel=1e-12)  # along: untouched
+        return float(across @ Q2 @ across) - 3000.0
+
+    assert ctl.position_covariance is None
+    assert across_weight() == pytest.approx(a, rel=1e-12)
+    s0 = ACROSS_SPREAD
+    ctl.set_position_covariance(s0**2 * np.eye(2))
+    assert across_weight() == pytest.approx(a / 2, rel=1e-12)
+    ctl.set_position_covariance(0.04 * np.outer(along, along))  # 0.2 m, all along the heading
+    assert across_weight() == pytest.approx(a, rel=1e-9)
+    C = (10 * s0) ** 2 * np.outer(across, across)
+    ctl.set_position_covariance(C)
+    assert across_weight() == pytest.approx(a / 101, rel=1e-9)
+    assert np.array_equal(ctl.position_covariance, C)  # type: ignore[arg-type]
+    ctl.reset()  # a new run keeps it
+    assert across_weight() == pytest.approx(a / 101, rel=1e-9)
+    ctl.set_position_covariance(None)
+    assert across_weight() == pytest.approx(a, rel=1e-12)
+    for bad in (np.eye(3), [[1.0, 0.5], [0.0, 1.0]], [[-1.0, 0.0], [0.0, 1.0]],
+                [[np.nan, 0.0], [0.0, 1.0]], "wide"):  # fmt: skip
+        with pytest.raises(InputError, match="cov"):
+            ctl.set_position_covariance(bad)
+    assert ctl.position_covariance is None  # a refused one changes nothing
 
 
 def test_sensitivities_match_finite_differences(mpc: NonlinearMPC) -> None:
@@ -245,7 +351,8 @@ def test_compiled_and_interpreted_condensing_agree(model: VehicleModel) -> None:
     """The C recursions (one call each) and the numpy ones (no compiler) give the same
     condensed problem, constraint rows (a depth window and an obstacle) included."""
     kw: dict[str, Any] = {"intervals": 9, "depth_window": (-1.0, 3.0),
-                          "obstacles": [(2.0, 0.0, 0.0, 0.5)]}  # fmt: skip
+                          "obstacles": [(2.0, 0.0, 0.0, 0.5)],
+                          "weights": {"across": 5000.0}}  # fmt: skip
     ref = Reference.hold([1.0, 0.5, 0.2, 0.0, 0.0, 0.3])
     fast = NonlinearMPC(model, ref, compiled=True, **kw)
     if not fast._kernel.is_compiled:
@@ -314,10 +421,14 @@ def test_a_hessian_indefinite_by_rounding_is_regularised_for_the_qp(mpc: Nonline
     assert np.abs(grad[free]).max() < 1e-6 * np.abs(Hr).max()
 
 
-def test_the_riccati_minimiser_is_the_condensed_one(mpc: NonlinearMPC) -> None:
+@pytest.mark.parametrize("across", [0.0, 6000.0])
+def test_the_riccati_minimiser_is_the_condensed_one(model: VehicleModel, across: float) -> None:
     """Without constraint rows, the Riccati recursion's thrust and state changes are the
     condensed problem's Cholesky step, ``k0 + K e0`` and ``Phi e0 + Gamma du + c``; where a
-    bound binds, the step falls back to the condensed QP."""
+    bound binds, the step falls back to the condensed QP.  With the across weight too (its
+    north-east entry in the C recursion's stage weights)."""
+    mpc = NonlinearMPC(model, Reference.hold([1.0, 0.5, 0.2, 0.0, 0.0, 0.3]), intervals=12,
+                       weights={"across": across})  # fmt: skip
     if not mpc._kernel.is_compiled:
         pytest.skip("no C compiler")
     mpc.reset()  # no bound bound at a last QP
@@ -327,6 +438,7 @@ def test_the_riccati_minimiser_is_the_condensed_one(mpc: NonlinearMPC) -> None:
     X[:, 5] += 2 * np.pi  # the iterate a turn away from the reference: the same unwrapping
     U = rng.standard_normal((N, m))
     ref_X, ref_U = 0.1 * rng.standard_normal((N + 1, 12)), 0.5 * rng.standard_normal((N, m))
+    ref_X[:, 5] += np.linspace(0.0, 2.5, N + 1)  # a turning reference: Q's blocks differ
     numbers = np.array(mpc.euler.numbers)
     mpc._u_prev = rng.standard_normal(m)
     bounds = mpc._lbx_all, mpc._ubx_all
