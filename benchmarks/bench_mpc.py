@@ -41,7 +41,11 @@ For comparison the success against the pose the controller itself holds
 (the heading into the current it *estimates*) is printed too.  ``--oracle``
 gives the controller the true current instead of the estimator's (its
 heading into it in any current): what the controller does with the water
-known, the ceiling an estimator could reach.  Each miss is printed axis by axis
+known, the ceiling an estimator could reach.  Beside the success, the runs within the
+tolerances of the allowed pose *or of the target's own* are counted: a hull that holds the
+target's position at the target's heading in a current weak enough to let it (a diagnostic,
+not the issue's criterion, which asks for the heading into any current).  Each miss is
+printed axis by axis
 (:meth:`uv_casadi.control.ControlResult.hold_error_parts`: along and across the allowed
 heading, depth, roll, pitch, yaw, and the hull's largest speed, which shows a hold that
 oscillates).  Where the misses come from:
@@ -373,10 +377,12 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
         pos, att = res.hold_error(30.0, allowed)
         parts.append(res.hold_error_parts(30.0, allowed))
         _, att_held = res.hold_error(30.0)
+        pos_target, att_target = res.hold_error(30.0, TARGET)
         speed = float(np.hypot(*current[:2]))
         deg, deg_held = math.degrees(att), math.degrees(att_held)
         miss = float(np.hypot(*(res.estimate[-1, 12:14] - current[:2])))
-        rows.append((i, speed, pos, deg, res.n_flagged, deg_held, miss))
+        rows.append((i, speed, pos, deg, res.n_flagged, deg_held, miss, pos_target,
+                     math.degrees(att_target)))  # fmt: skip
         print(f"  run {i:3d}: current {speed:.3f} m/s, hold {pos:.3f} m {deg:.2f} deg "
               f"(from the held pose {deg_held:.2f} deg), flagged {res.n_flagged}, "
               f"estimated current off by {1e3 * miss:.1f} mm/s at the end", flush=True)  # fmt: skip
@@ -384,6 +390,8 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
     ok = (arr[:, 2] <= tol[0]) & (arr[:, 3] <= tol[1])
     ok_pos = arr[:, 2] <= tol[0]
     ok_held = ok_pos & (arr[:, 5] <= tol[1])
+    # a weak current may let the hull hold the target's own pose (its heading, not the water's)
+    ok_target = (arr[:, 7] <= tol[0]) & (arr[:, 8] <= tol[1])
     who = "the true current told to the controller" if oracle else "the estimator's current"
     if not oracle:
         who += f" (the held heading's threshold {threshold:g} m/s)"
@@ -407,6 +415,10 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
     print(f"  success (<= {tol[0]} m and {tol[1]} deg from the allowed pose): {ok.sum()}/{runs} "
           f"({share:.0f} %)")  # fmt: skip
     print(f"  position alone within {tol[0]} m: {ok_pos.sum()}/{runs}")
+    if current_speed > 0:
+        print(f"  within {tol[0]} m and {tol[1]} deg of the allowed pose or of the target's own "
+              f"(held at the target's heading, the water weak enough to let it): "
+              f"{(ok | ok_target).sum()}/{runs}")  # fmt: skip
     print(f"  within {tol[0]} m and {tol[1]} deg of the pose the controller held: "
           f"{ok_held.sum()}/{runs}")  # fmt: skip
     print(

@@ -57,6 +57,7 @@ FLAGS = {
     "max_iterations": "--max-iterations",
     "deadline": "--deadline",
     "seed": "--seed",
+    "weights": "--across-weight",
     "thrust_gain": "--thrust-gain",
     "thrust_offset": "--thrust-offset",
     "time_constant": "--thrust-lag",
@@ -85,6 +86,11 @@ def add_flags(cmd: Any) -> None:
     cmd.value("--period", type=float, default=0.1, help="control period (s), default 0.1")
     cmd.value("--horizon", type=float, default=8.0, help="prediction horizon (s), default 8")
     cmd.value("--intervals", type=int, default=40, help="intervals over the horizon (default 40)")
+    cmd.value("--across-weight", type=float,
+              help="weight (1/m^2) of the position's error across the held heading, on top "
+                   "of the position's 3000 and divided by how well the estimate knows the "
+                   "position (ACROSS_SPREAD, 2 mm); default 27000 (DEFAULT_WEIGHTS), 0: "
+                   "the sway weighed as the rest")  # fmt: skip
     cmd.value("--plan-time", type=float, default=20.0,
               help="duration of the plan to the target that the controller tracks (s), "
                    "default 20")  # fmt: skip
@@ -232,6 +238,11 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise UsageError.for_flag(
             "--current-threshold", f"expected a finite current speed >= 0 (m/s), got {given:g}"
         )
+    across = args.across_weight
+    if across is not None and not (math.isfinite(across) and across >= 0):
+        raise UsageError.for_flag(
+            "--across-weight", f"expected a finite weight >= 0 (1/m^2), got {across:g}"
+        )
     current = floats("--current", args.current, 3, " (m/s)") if args.current else None
     n_thr = 4
     gain = floats("--thrust-gain", args.thrust_gain, n_thr) if args.thrust_gain else None
@@ -292,6 +303,7 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         method="rti" if method == "lqr" else method, max_iterations=args.max_iterations,
         deadline=args.deadline, thrust_min=args.thrust_min, thrust_max=args.thrust_max,
         rate_max=args.rate_max, depth_window=window, obstacles=obstacles,
+        weights={} if across is None else {"across": across},
     )  # fmt: skip
     controller: Any
     if method == "lqr":

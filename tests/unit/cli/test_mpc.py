@@ -55,6 +55,14 @@ def test_mpc_writes_the_csv_sidecar_figure_and_json(
     assert sidecar["estimator"]["estimate_thrust_lag"] is True
     assert sidecar["plant"]["current"]["velocity"] == [0.05, 0.0, 0.0]
     assert fig.stat().st_size > 10_000 and Path(f"{fig}.json").exists()
+    # the sway's own weight, the package's default unless --across-weight says otherwise
+    assert sidecar["controller"]["options"]["weights"]["across"] == [27000.0]
+    plain = tmp_path / "plain.csv"
+    ran = run(capsys, "mpc", *SHORT, "--t-final", "5", "--across-weight", "0", "--out",
+              str(plain))  # fmt: skip
+    assert ran.code == 0, ran.err
+    side = json.loads(Path(f"{plain}.json").read_text())
+    assert side["controller"]["options"]["weights"]["across"] == [0.0]
 
 
 @pytest.mark.slow
@@ -209,6 +217,9 @@ def test_mpc_method_lqr_runs_the_baseline_and_judges_it_on_the_pose_it_holds(
         (["--target", "1,0,0,0,0,0", "--out", "/proc/x.csv"], "--out"),
         (["--target", "1,0,0,0,0,0", "--current-threshold", "-0.01"], "--current-threshold"),
         (["--target", "1,0,0,0,0,0", "--current-threshold", "nan"], "--current-threshold"),
+        (["--target", "1,0,0,0,0,0", "--across-weight", "-1"], "--across-weight"),
+        (["--target", "1,0,0,0,0,0", "--across-weight", "inf"], "--across-weight"),
+        (["--target", "1,0,0,0,0,0", "--across-weight", "abc"], "--across-weight"),
     ],
 )
 def test_bad_input_exits_2_naming_the_flag(
