@@ -243,6 +243,10 @@ def execute(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise UsageError.for_flag(
             "--across-weight", f"expected a finite weight >= 0 (1/m^2), got {across:g}"
         )
+    if across is not None and method == "lqr":
+        raise UsageError.for_flag(
+            "--across-weight", "is the NMPC's (--method rti or sqp); the LQR baseline has none"
+        )
     current = floats("--current", args.current, 3, " (m/s)") if args.current else None
     n_thr = 4
     gain = floats("--thrust-gain", args.thrust_gain, n_thr) if args.thrust_gain else None

@@ -485,8 +485,10 @@ def closed_loop(
             p = ekf.params_estimate_
             assert p is not None
             controller.set_params(p)  # type: ignore[attr-defined]
-        if takes_spread:
-            controller.set_position_covariance(ekf.covariance_[:2, :2])  # type: ignore[attr-defined]
+        if takes_spread:  # (an estimator that diverged keeps the last finite spread)
+            spread = ekf.covariance_[:2, :2]
+            if np.isfinite(spread).all():
+                controller.set_position_covariance(spread)  # type: ignore[attr-defined]
         step = controller.control(t, ekf.estimate, ekf.current_estimate, std)
         steps.append(step)
         held.append(_held(controller, ekf))

@@ -11,7 +11,9 @@ the whole reference, then the discrete Riccati recursion backward from a
 and the law ``u = u_ref(t) - K_k (x_hat - x_ref(t))``, clipped to the
 thrust bounds.  Gains and references are computed once (no optimisation
 at run time: microseconds per step), with the same weights as the NMPC
-(:data:`~uv_casadi.control.mpc.DEFAULT_WEIGHTS`).  It knows nothing of the
+(:data:`~uv_casadi.control.mpc.DEFAULT_WEIGHTS`) but its ``across`` one (the
+sway's, which the NMPC turns with the held heading and scales by the position's
+spread; the baseline keeps the diagonal).  It knows nothing of the
 current, of obstacles, of bounds beyond clipping, or of the manoeuvres a
 nonholonomic hull needs to correct a sideways error: what NMPC buys.
 """

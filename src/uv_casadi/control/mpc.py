@@ -1287,8 +1287,8 @@ class NonlinearMPC:
         Raises
         ------
         InputError
-            On another shape, a non-finite entry, a negative variance or an
-            asymmetric matrix.
+            On another shape, a non-finite entry, a negative variance, an
+            asymmetric matrix or one that is not positive semi-definite.
         """
         if cov is None:
             self._position_cov = None
@@ -1303,7 +1303,12 @@ class NonlinearMPC:
             raise InputError("cov", f"must be finite with variances >= 0, got {arr.tolist()}")
         if not np.isclose(arr[0, 1], arr[1, 0], rtol=1e-9, atol=1e-15):
             raise InputError("cov", f"must be symmetric, got {arr.tolist()}")
-        self._position_cov = 0.5 * (arr + arr.T)
+        arr = 0.5 * (arr + arr.T)
+        if arr[0, 1] ** 2 > arr[0, 0] * arr[1, 1] * (1.0 + 1e-9) + 1e-30:
+            raise InputError(
+                "cov", f"must be positive semi-definite (a covariance), got {arr.tolist()}"
+            )
+        self._position_cov = arr
 
     @property
     def heading_current(self) -> np.ndarray | None:
@@ -1390,6 +1395,7 @@ class NonlinearMPC:
             sn, cs = np.sin(psi), np.cos(psi)
             if C is not None:  # an offset within the estimate's spread is not worth a turn
                 var = C[0, 0] * sn * sn - 2.0 * C[0, 1] * sn * cs + C[1, 1] * cs * cs
+                var = np.maximum(var, 0.0)  # >= 0 but for rounding: C is semi-definite
                 a = a / (1.0 + var / ACROSS_SPREAD**2)
             q[:, 0] += a * sn * sn
             q[:, 1] += a * cs * cs

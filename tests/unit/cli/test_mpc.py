@@ -220,6 +220,7 @@ def test_mpc_method_lqr_runs_the_baseline_and_judges_it_on_the_pose_it_holds(
         (["--target", "1,0,0,0,0,0", "--across-weight", "-1"], "--across-weight"),
         (["--target", "1,0,0,0,0,0", "--across-weight", "inf"], "--across-weight"),
         (["--target", "1,0,0,0,0,0", "--across-weight", "abc"], "--across-weight"),
+        (["--target", "1,0,0,0,0,0", "--method", "lqr", "--across-weight", "1"], "--across-weight"),
     ],
 )
 def test_bad_input_exits_2_naming_the_flag(

@@ -151,11 +151,16 @@ def test_the_across_weight_shrinks_with_the_position_spread(model: VehicleModel)
     assert across_weight() == pytest.approx(a / 101, rel=1e-9)
     ctl.set_position_covariance(None)
     assert across_weight() == pytest.approx(a, rel=1e-12)
+    kept = s0**2 * np.array([[2.0, 0.5], [0.5, 1.0]])
+    ctl.set_position_covariance(kept)
     for bad in (np.eye(3), [[1.0, 0.5], [0.0, 1.0]], [[-1.0, 0.0], [0.0, 1.0]],
-                [[np.nan, 0.0], [0.0, 1.0]], "wide"):  # fmt: skip
+                [[np.nan, 0.0], [0.0, 1.0]], "wide",
+                [[1e-6, 1e-5], [1e-5, 1e-6]]):  # fmt: skip  # the last indefinite
         with pytest.raises(InputError, match="cov"):
             ctl.set_position_covariance(bad)
-    assert ctl.position_covariance is None  # a refused one changes nothing
+    assert np.array_equal(ctl.position_covariance, kept)  # type: ignore[arg-type]
+    # a semi-definite one (all the spread along one line) is a covariance
+    ctl.set_position_covariance(s0**2 * np.ones((2, 2)))
 
 
 def test_sensitivities_match_finite_differences(mpc: NonlinearMPC) -> None:
