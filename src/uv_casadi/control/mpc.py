@@ -1299,15 +1299,19 @@ class NonlinearMPC:
             raise InputError("cov", f"must be a 2 x 2 covariance (m^2), got {cov!r}") from None
         if arr.shape != (2, 2):
             raise InputError("cov", f"must be a 2 x 2 covariance (m^2), got shape {arr.shape}")
-        if not np.isfinite(arr).all() or arr[0, 0] < 0 or arr[1, 1] < 0:
+        # checked on plain floats: closed_loop sets it at every step (numpy's isclose and
+        # isfinite on four numbers cost most of 38 us a call)
+        (vn, ne), (en, ve) = arr.tolist()
+        if not all(math.isfinite(v) for v in (vn, ne, en, ve)) or vn < 0 or ve < 0:
             raise InputError("cov", f"must be finite with variances >= 0, got {arr.tolist()}")
-        if not np.isclose(arr[0, 1], arr[1, 0], rtol=1e-9, atol=1e-15):
+        if abs(ne - en) > 1e-15 + 1e-9 * abs(en):
             raise InputError("cov", f"must be symmetric, got {arr.tolist()}")
-        arr = 0.5 * (arr + arr.T)
-        if arr[0, 1] ** 2 > arr[0, 0] * arr[1, 1] * (1.0 + 1e-9) + 1e-30:
+        off = 0.5 * (ne + en)
+        if off * off > vn * ve * (1.0 + 1e-9) + 1e-30:
             raise InputError(
                 "cov", f"must be positive semi-definite (a covariance), got {arr.tolist()}"
             )
+        arr[0, 1] = arr[1, 0] = off
         self._position_cov = arr
 
     @property
