@@ -26,6 +26,9 @@ first: the process's first closed loop generates and loads the plant's and
 the estimator's C (about half a second, once per process), which is printed
 on its own and not charged to the first row.
 
+``--across-rounds N``: the NMPC's sway weight (``DEFAULT_WEIGHTS["across"]``) off and on,
+N rounds of a 20 s closed loop each, interleaved: its cost per step as a ratio.
+
 **Monte Carlo.** ``--runs`` random plants (drag, added mass, lift, CB height
 +-20 %, gains +-5 %, 0.1 s lag) in a horizontal current of up to 0.3 m/s from
 a uniform direction, unknown to the controller (seeded: run ``i`` draws
@@ -224,9 +227,9 @@ def warm_up(model: Any, plan: Any, period: float) -> float:
 
 def time_package(
     model: Any, plan: Any, method: str, t_final: float, period: float = 0.1,
-    learns: tuple[str, ...] = ("numbers", "lag"),
+    learns: tuple[str, ...] = ("numbers", "lag"), weights: dict[str, Any] | None = None,
 ) -> dict[str, float]:  # fmt: skip
-    mpc = NonlinearMPC(model, Reference.track(plan), method=method)
+    mpc = NonlinearMPC(model, Reference.track(plan), method=method, weights=weights or {})
     plant, _ = draw_plant(model.params, 1, Mismatch(), disturbance=CALM)
     ekf = learning_estimator(model, learns)
     wall0, cpu0 = time.perf_counter(), time.process_time()
@@ -257,6 +260,26 @@ def interleaved(model: Any, plan: Any, period: float, rounds: int) -> None:
     ratio = learnt / plain
     print(f"  learning / plain per round: {' '.join(f'{v:.2f}' for v in ratio)}; median "
           f"{np.median(ratio):.2f}")  # fmt: skip
+
+
+def across_interleaved(model: Any, plan: Any, period: float, rounds: int) -> None:
+    """``--across-rounds``: what the sway's own weight costs a step.  The 20 s closed loop of
+    the speed rows (plant 1, perfect sensors, the default estimator) with ``across`` 0 and
+    the default, in turn, ``rounds`` times, for ``rti`` and ``sqp``: each round's median
+    step, and the ratio per round (default / none)."""
+    print(f"\n{rounds} rounds at {period:g} s, median step (ms) without the across weight "
+          "and with it (the default), interleaved:")  # fmt: skip
+    for method in ("rti", "sqp"):
+        got: dict[str, list[float]] = {"none": [], "default": []}
+        for _ in range(rounds):
+            for key, weights in (("none", {"across": 0.0}), ("default", None)):
+                row = time_package(model, plan, method, 20.0, period, weights=weights)
+                got[key].append(1e3 * row["median"])
+        none, default = np.array(got["none"]), np.array(got["default"])
+        print(f"  {method}: none {' '.join(f'{v:.3f}' for v in none)}; "
+              f"default {' '.join(f'{v:.3f}' for v in default)}; default / none per round "
+              f"{' '.join(f'{v:.2f}' for v in default / none)}, median "
+              f"{np.median(default / none):.2f}")  # fmt: skip
 
 
 class KnownCurrent:
@@ -488,6 +511,11 @@ def main() -> None:
                          "first period with the default (learning) estimator then the plain "
                          "filter, interleaved: each round's speeds, their medians and the "
                          "ratio per round (a shared machine's load moves both alike)")  # fmt: skip
+    ap.add_argument("--across-rounds", type=int, default=0,
+                    help="after the speed table, this many rounds of the 20 s closed loop "
+                         "with the NMPC's across weight off and on (the default), "
+                         "interleaved, for rti and sqp: each round's median step and their "
+                         "ratio")  # fmt: skip
     ap.add_argument("--oracle", action="store_true",
                     help="Monte Carlo with the true current told to the controller")  # fmt: skip
     ap.add_argument("--current-speed", type=float, default=0.3,
@@ -553,6 +581,8 @@ def main() -> None:
                  f"{args.current_threshold}")  # fmt: skip
     if args.rounds < 0:
         ap.error(f"--rounds: expected a count >= 0, got {args.rounds}")
+    if args.across_rounds < 0:
+        ap.error(f"--across-rounds: expected a count >= 0, got {args.across_rounds}")
     if not (math.isfinite(args.attitude_scale) and args.attitude_scale > 0):
         ap.error(f"--attitude-scale: expected a finite factor > 0, got {args.attitude_scale}")
     if not (math.isfinite(args.position_scale) and args.position_scale > 0):
@@ -613,6 +643,8 @@ def main() -> None:
                       f"{r['cpu_realtime']:.1f}x real time in CPU time")  # fmt: skip
         if args.rounds:
             interleaved(model, plan, periods[0], args.rounds)
+        if args.across_rounds:
+            across_interleaved(model, plan, periods[0], args.across_rounds)
         try:
             load = " ".join(f"{v:.2f}" for v in os.getloadavg())
         except OSError:
