@@ -362,12 +362,15 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
                 knows: tuple[str, ...] = (), learns: tuple[str, ...] = LEARNS,
                 threshold: float | None = None, sea: bool = False,
                 attitude_scale: float = 1.0, position_scale: float = 1.0,
-                horizon: float | None = None, intervals: int | None = None) -> None:  # fmt: skip
+                horizon: float | None = None, intervals: int | None = None,
+                across: float | None = None) -> None:  # fmt: skip
     tol = (0.05, 1.0) if sensors == "perfect" else (0.2, 3.0)
     weights = {
         "attitude": tuple(attitude_scale * w for w in DEFAULT_WEIGHTS["attitude"]),
         "position": tuple(position_scale * w for w in DEFAULT_WEIGHTS["position"]),
     }
+    if across is not None:
+        weights["across"] = (across,)
     grid: dict[str, Any] = {}  # the controller's horizon: MpcOptions' unless given
     if horizon is not None:
         grid["horizon"] = horizon
@@ -429,6 +432,8 @@ def monte_carlo(model: Any, plan: Any, runs: int, sensors: str, oracle: bool = F
         diffs += f"; the controller's attitude weights x {attitude_scale:g}"
     if position_scale != 1.0:
         diffs += f"; the controller's position weights x {position_scale:g}"
+    if across is not None:
+        diffs += f"; the controller's across weight {across:g}"
     if grid:
         diffs += "; the controller's " + ", ".join(f"{k} {v:g}" for k, v in grid.items())
     print(f"\nMonte Carlo, {runs} plants, sensors {sensors}, {who}, currents up to "
@@ -546,6 +551,10 @@ def main() -> None:
     ap.add_argument("--position-scale", type=float, default=1.0,
                     help="the Monte Carlo's controller with its position weights times this "
                          "factor (default 1)")  # fmt: skip
+    ap.add_argument("--across", type=float, default=None,
+                    help="the Monte Carlo's controller's across weight (1/m^2; default "
+                         "DEFAULT_WEIGHTS', 27000; 0: the sway weighed as the rest, the "
+                         "controller before 2026-12-25)")  # fmt: skip
     ap.add_argument("--horizon", type=float, default=None,
                     help="the Monte Carlo's controller's horizon (s; default MpcOptions', "
                          "8; the speed rows keep 40 intervals over 8 s)")  # fmt: skip
@@ -591,6 +600,8 @@ def main() -> None:
         ap.error(f"--horizon: expected a finite time > 0 (s), got {args.horizon}")
     if args.intervals is not None and args.intervals < 1:
         ap.error(f"--intervals: expected a count >= 1, got {args.intervals}")
+    if args.across is not None and not (math.isfinite(args.across) and args.across >= 0):
+        ap.error(f"--across: expected a finite weight >= 0 (1/m^2), got {args.across}")
     if args.current_speed < 0:
         ap.error(f"--current-speed: expected a speed >= 0 (m/s), got {args.current_speed}")
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
@@ -659,7 +670,7 @@ def main() -> None:
         monte_carlo(model, mc_plan, runs, args.sensors, args.oracle, args.current_speed,
                     differences, knows, learns, args.current_threshold, args.sea,
                     args.attitude_scale, args.position_scale, args.horizon,
-                    args.intervals)  # fmt: skip
+                    args.intervals, args.across)  # fmt: skip
 
 
 if __name__ == "__main__":
